@@ -1,0 +1,248 @@
+//! Command-line definitions: every flag is defined once here and turned
+//! into the library's `Params`.
+
+use clap::{Args, Parser, Subcommand};
+use rovvision::params::{CameraParams, Params};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "rovvision",
+    version,
+    about = "Visual guidance for ROV dive video: how to turn and sway to square up to a subsea module, and where its valve labels are.",
+    long_about = "rovvision reads ROV dive video (or single images) and, for every frame, finds the \
+subsea module's structure lines, estimates the vehicle's yaw error against the nearest \
+top-surface edge, the sideways offset to that edge's midpoint, the vertical vanishing point and \
+the valve label boxes, and suggests the next move (rotate first, then sway). \
+Geometry and output follow SPEC.md; the method is Chen (NTNU 2018).\n\n\
+Exit codes: 0 success, 1 internal error, 2 invalid usage or option value, 3 input missing, \
+empty, unreadable or not a video/image, 4 output cannot be written, 5 output written but some \
+frames could not be decoded or analysed (summary says \"complete\": false)."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Analyse a video: writes guidance.jsonl, summary.json and annotated PNG keyframes.
+    Guide(GuideArgs),
+    /// Analyse one image: prints one guidance JSON object to stdout.
+    Frame(FrameArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct GuideArgs {
+    /// Input video file (anything FFmpeg decodes: mp4, mkv, avi, mov, ...).
+    pub video: PathBuf,
+    /// Output directory (created if missing). Default: <video name>.rovvision in the current directory.
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Analyse every N-th frame (1 = every frame).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub stride: u64,
+    /// Skip frames before this time (seconds, decoder timestamps).
+    #[arg(long, value_name = "SECONDS", value_parser = non_negative)]
+    pub start: Option<f64>,
+    /// Stop after this time (seconds, decoder timestamps).
+    #[arg(long, value_name = "SECONDS", value_parser = non_negative)]
+    pub end: Option<f64>,
+    /// Write an annotated PNG of every N-th analysed frame, starting with the first (0 = none).
+    #[arg(long, default_value_t = 25, value_name = "N")]
+    pub png_every: u64,
+    /// Also write the annotated video (annotated.mp4, MPEG-4 part 2).
+    #[arg(long)]
+    pub video_out: bool,
+    /// No progress line on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct FrameArgs {
+    /// Input image (PNG, JPEG, TIFF, ...; 8 or 16 bit, grey, colour or with alpha).
+    pub image: PathBuf,
+    /// Also write the annotated image to this PNG file.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// Indent the JSON output.
+    #[arg(long)]
+    pub pretty: bool,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be zero or more, got {s}"))
+    }
+}
+
+/// Camera model and every thesis parameter, with the thesis defaults.
+/// Pixel sizes are stated for a 720-pixel-high frame and scaled with the
+/// frame height unless --no-scale is given.
+#[derive(Args, Debug)]
+pub struct AnalysisArgs {
+    /// Camera horizontal field of view, degrees (0 < hfov < 180). Sets f = (w/2)/tan(hfov/2).
+    #[arg(
+        long,
+        default_value_t = 60.0,
+        allow_negative_numbers = true,
+        help_heading = "Camera"
+    )]
+    pub hfov_deg: f64,
+    /// Camera tilt below the horizontal, degrees (0 < tilt < 90).
+    #[arg(
+        long,
+        default_value_t = 45.0,
+        allow_negative_numbers = true,
+        help_heading = "Camera"
+    )]
+    pub tilt_deg: f64,
+    /// Camera height above the module's top surface, metres; adds translation.offset_m.
+    #[arg(long, allow_negative_numbers = true, help_heading = "Camera")]
+    pub camera_height_m: Option<f64>,
+
+    /// |yaw correction| below this many degrees is "hold".
+    #[arg(long, default_value_t = 1.0, help_heading = "Guidance")]
+    pub yaw_tolerance_deg: f64,
+    /// |lateral target offset| below this fraction of the frame width is "hold".
+    #[arg(long, default_value_t = 0.03, help_heading = "Guidance")]
+    pub offset_tolerance: f64,
+    /// Thesis step-1 sway before each turn, metres (half the vehicle width).
+    #[arg(long, default_value_t = 0.85, help_heading = "Guidance")]
+    pub maneuver_sway_m: f64,
+
+    /// Use pixel sizes as given instead of scaling them with the frame height.
+    #[arg(long, help_heading = "Lines")]
+    pub no_scale: bool,
+    /// Interference mask threshold on (S-H)+(V-S).
+    #[arg(long, default_value_t = 200.0, help_heading = "Lines")]
+    pub mask_threshold: f64,
+    /// Interference mask dilation (square), px.
+    #[arg(long, default_value_t = 80.0, help_heading = "Lines")]
+    pub mask_dilate_px: f64,
+    /// Masked frame border, px.
+    #[arg(long, default_value_t = 10.0, help_heading = "Lines")]
+    pub border_px: f64,
+    /// Gaussian blur of V-S before Canny, px (made odd).
+    #[arg(long, default_value_t = 15.0, help_heading = "Lines")]
+    pub blur_px: f64,
+    /// Canny low threshold.
+    #[arg(long, default_value_t = 3.0, help_heading = "Lines")]
+    pub canny_low: f64,
+    /// Canny high threshold.
+    #[arg(long, default_value_t = 40.0, help_heading = "Lines")]
+    pub canny_high: f64,
+    /// Hough distance resolution, px.
+    #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
+    pub hough_rho_px: f64,
+    /// Hough angle resolution, degrees.
+    #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
+    pub hough_theta_deg: f64,
+    /// Hough accumulator threshold (votes; scaled like a length).
+    #[arg(long, default_value_t = 60.0, help_heading = "Lines")]
+    pub hough_votes: f64,
+    /// At most this many Hough lines (strongest first) are merged.
+    #[arg(long, default_value_t = 400, help_heading = "Lines")]
+    pub hough_max_lines: usize,
+    /// Duplicate lines: largest normal-angle difference, radians.
+    #[arg(long, default_value_t = 0.25, help_heading = "Lines")]
+    pub merge_theta_rad: f64,
+    /// Duplicate lines: largest rho difference, px.
+    #[arg(long, default_value_t = 40.0, help_heading = "Lines")]
+    pub merge_rho_px: f64,
+    /// Keep Hough's quantised lines instead of fitting them to their edge pixels (thesis behaviour).
+    #[arg(long, help_heading = "Lines")]
+    pub no_refine: bool,
+
+    /// Label stage: closing ("shadow model") kernel, px.
+    #[arg(long, default_value_t = 11.0, help_heading = "Labels")]
+    pub label_close_px: f64,
+    /// Label stage: Gaussian blur before Otsu, px (made odd).
+    #[arg(long, default_value_t = 47.0, help_heading = "Labels")]
+    pub label_blur_px: f64,
+    /// Label stage: black-hat level that counts as text ink (grey levels).
+    #[arg(long, default_value_t = 50.0, help_heading = "Labels")]
+    pub label_ink_level: f64,
+    /// Label stage: least fraction of ink pixels in a box.
+    #[arg(long, default_value_t = 0.04, help_heading = "Labels")]
+    pub label_min_ink: f64,
+    /// Label box area limits, fractions of the frame area.
+    #[arg(long, default_value_t = 0.001, help_heading = "Labels")]
+    pub label_min_area: f64,
+    #[arg(long, default_value_t = 0.12, help_heading = "Labels")]
+    pub label_max_area: f64,
+    /// Label box aspect (width/height) limits.
+    #[arg(long, default_value_t = 1.2, help_heading = "Labels")]
+    pub label_min_aspect: f64,
+    #[arg(long, default_value_t = 10.0, help_heading = "Labels")]
+    pub label_max_aspect: f64,
+    /// Overlay text is masked in bands this fraction of the height at the top and bottom.
+    #[arg(long, default_value_t = 0.12, help_heading = "Labels")]
+    pub overlay_band: f64,
+}
+
+impl AnalysisArgs {
+    pub fn params(&self) -> Params {
+        Params {
+            camera: CameraParams {
+                hfov_deg: self.hfov_deg,
+                tilt_deg: self.tilt_deg,
+                camera_height_m: self.camera_height_m,
+            },
+            scale_with_frame: !self.no_scale,
+            mask_threshold: self.mask_threshold,
+            mask_dilate_px: self.mask_dilate_px,
+            border_px: self.border_px,
+            blur_px: self.blur_px,
+            canny_low: self.canny_low,
+            canny_high: self.canny_high,
+            hough_rho_px: self.hough_rho_px,
+            hough_theta_deg: self.hough_theta_deg,
+            hough_votes: self.hough_votes,
+            hough_max_lines: self.hough_max_lines,
+            merge_theta_rad: self.merge_theta_rad,
+            merge_rho_px: self.merge_rho_px,
+            refine_lines: !self.no_refine,
+            yaw_tolerance_deg: self.yaw_tolerance_deg,
+            offset_tolerance: self.offset_tolerance,
+            maneuver_sway_m: self.maneuver_sway_m,
+            label_close_px: self.label_close_px,
+            label_blur_px: self.label_blur_px,
+            label_ink_level: self.label_ink_level,
+            label_min_ink: self.label_min_ink,
+            label_min_area: self.label_min_area,
+            label_max_area: self.label_max_area,
+            label_min_aspect: self.label_min_aspect,
+            label_max_aspect: self.label_max_aspect,
+            overlay_band: self.overlay_band,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn defaults_match_the_library_defaults() {
+        let cli = Cli::parse_from(["rovvision", "frame", "x.png"]);
+        let Command::Frame(f) = cli.command else {
+            panic!("not frame")
+        };
+        assert_eq!(f.analysis.params(), Params::default());
+    }
+}

@@ -1,0 +1,325 @@
+//! The subcommands: options in, files and exit codes out.
+
+use crate::cli::{FrameArgs, GuideArgs};
+use anyhow::{Context, Result};
+use opencv::core::{Mat, Size};
+use opencv::imgcodecs;
+use opencv::imgproc;
+use opencv::prelude::*;
+use rovvision::annotate;
+use rovvision::error::{exit, input_error, usage_error};
+use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
+use rovvision::params::Params;
+use rovvision::pipeline::Pipeline;
+use rovvision::report::GuidanceLine;
+use rovvision::stages::preprocess::to_bgr8;
+use rovvision::stages::suggestion::Suggestion;
+use rovvision::video::{AnnotatedVideo, VideoInfo, VideoSource};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn validated(params: Params) -> Result<Params> {
+    params.validate().map_err(usage_error)?;
+    Ok(params)
+}
+
+/// Writes to stdout; a closed pipe (`| head`) ends quietly, not in a panic.
+fn print_stdout(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("writing to stdout"),
+    }
+}
+
+pub fn frame(args: &FrameArgs) -> Result<i32> {
+    let params = validated(args.analysis.params())?;
+    let path = &args.image;
+    let shown = path.display();
+    let meta =
+        std::fs::metadata(path).map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
+    if meta.is_dir() {
+        return Err(input_error(format!("{shown} is a directory, not an image")));
+    }
+    if meta.len() == 0 {
+        return Err(input_error(format!("{shown} is empty")));
+    }
+    let raw = imgcodecs::imread(path.as_os_str(), imgcodecs::IMREAD_UNCHANGED)
+        .map_err(|e| input_error(format!("cannot decode {shown}: {}", e.message)))?;
+    if raw.empty() {
+        return Err(input_error(format!(
+            "{shown} is not a readable image (unknown format or damaged)"
+        )));
+    }
+    let bgr = to_bgr8(&raw).map_err(|e| input_error(format!("{shown}: {e}")))?;
+    let pipeline = Pipeline::new(params);
+    let analysis = pipeline.analyze(&bgr)?;
+    let line = GuidanceLine::new(0, 0.0, &analysis);
+    if let Some(png) = &args.png {
+        let mut canvas = bgr.try_clone()?;
+        annotate::draw(
+            &mut canvas,
+            &analysis,
+            &path.file_name().unwrap_or_default().to_string_lossy(),
+        )?;
+        output::write_png(png, &canvas)?;
+    }
+    let text = if args.pretty {
+        serde_json::to_string_pretty(&line)?
+    } else {
+        serde_json::to_string(&line)?
+    };
+    print_stdout(&(text + "\n"))?;
+    Ok(exit::OK)
+}
+
+#[derive(Serialize)]
+struct GuideOptions<'a> {
+    stride: u64,
+    start_s: Option<f64>,
+    end_s: Option<f64>,
+    png_every: u64,
+    video_out: bool,
+    params: &'a Params,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    tool: ToolInfo,
+    input: &'a VideoInfo,
+    options: GuideOptions<'a>,
+    frames_decoded: u64,
+    frames_analysed: u64,
+    frames_failed: u64,
+    decode_failures: u64,
+    suggestions: BTreeMap<&'static str, u64>,
+    wall_s: f64,
+    fps: f64,
+    complete: bool,
+    incomplete_reason: Option<String>,
+    outputs: Outputs,
+}
+
+#[derive(Serialize)]
+struct ToolInfo {
+    name: &'static str,
+    version: &'static str,
+}
+
+#[derive(Serialize)]
+struct Outputs {
+    guidance: &'static str,
+    frames: Vec<String>,
+    video: Option<&'static str>,
+}
+
+fn default_out_dir(video: &Path) -> PathBuf {
+    let stem = video
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "video".into());
+    PathBuf::from(format!("{stem}.rovvision"))
+}
+
+pub fn guide(args: &GuideArgs) -> Result<i32> {
+    let params = validated(args.analysis.params())?;
+    if let (Some(s), Some(e)) = (args.start, args.end) {
+        if e < s {
+            return Err(usage_error(format!("--end ({e}) is before --start ({s})")));
+        }
+    }
+    let started = Instant::now();
+    let mut source = VideoSource::open(&args.video)?;
+    let info = source.info().clone();
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&args.video));
+    let out = OutputDir::prepare(&out_dir)?;
+    let mut jsonl = out.guidance_writer()?;
+    let mut video = if args.video_out {
+        let fps = if info.fps > 0.0 {
+            info.fps / args.stride as f64
+        } else {
+            25.0
+        };
+        Some(AnnotatedVideo::create(
+            &out.path("annotated.mp4"),
+            fps,
+            info.width,
+            info.height,
+        )?)
+    } else {
+        None
+    };
+    let pipeline = Pipeline::new(params.clone());
+    let progress = !args.quiet && std::io::stderr().is_terminal();
+
+    let mut counts: BTreeMap<&'static str, u64> =
+        Suggestion::ALL.iter().map(|s| (s.as_str(), 0)).collect();
+    let (mut decoded, mut analysed, mut failed, mut considered) = (0u64, 0u64, 0u64, 0u64);
+    let mut frames_written = Vec::new();
+    let mut last_index = None;
+    let mut first_error: Option<String> = None;
+    let mut frame = Mat::default();
+    let mut last_progress = Instant::now();
+    let start_ms = args.start.map(|s| s * 1000.0);
+    let end_ms = args.end.map(|s| s * 1000.0);
+    let mut reached_end = false;
+
+    while let Some(pos) = source.next_frame() {
+        decoded += 1;
+        last_index = Some(pos.index);
+        if let Some(end) = end_ms {
+            if pos.pts_ms > end {
+                reached_end = true;
+                break;
+            }
+        }
+        if start_ms.is_some_and(|s| pos.pts_ms < s) {
+            continue;
+        }
+        let take = considered % args.stride == 0;
+        considered += 1;
+        if !take {
+            continue;
+        }
+        let result = (|| -> Result<_> {
+            if !source.retrieve(&mut frame)? {
+                anyhow::bail!("frame {} could not be decoded", pos.index);
+            }
+            let analysis = pipeline.analyze(&frame)?;
+            Ok(analysis)
+        })();
+        let analysis = match result {
+            Ok(a) => a,
+            Err(e) => {
+                failed += 1;
+                first_error.get_or_insert_with(|| format!("frame {}: {e:#}", pos.index));
+                continue;
+            }
+        };
+        let line = GuidanceLine::new(pos.index, pos.pts_ms, &analysis);
+        jsonl.write(&line)?;
+        *counts.entry(analysis.suggestion.as_str()).or_default() += 1;
+        let want_png = args.png_every > 0 && analysed % args.png_every == 0;
+        if want_png || video.is_some() {
+            let mut canvas = to_bgr8(&frame)?;
+            let caption = format!("frame {}  {:.2} s", pos.index, pos.pts_ms / 1000.0);
+            annotate::draw(&mut canvas, &analysis, &caption)?;
+            if want_png {
+                let path = out.frame_png(pos.index);
+                output::write_png(&path, &canvas)?;
+                frames_written.push(format!(
+                    "{}/{}",
+                    output::FRAMES_DIR,
+                    path.file_name().unwrap().to_string_lossy()
+                ));
+            }
+            if let Some(v) = video.as_mut() {
+                if canvas.cols() as u32 != info.width || canvas.rows() as u32 != info.height {
+                    let mut resized = Mat::default();
+                    imgproc::resize_def(
+                        &canvas,
+                        &mut resized,
+                        Size::new(info.width as i32, info.height as i32),
+                    )?;
+                    canvas = resized;
+                }
+                v.write(&canvas)?;
+            }
+        }
+        analysed += 1;
+        if progress && last_progress.elapsed().as_secs_f64() >= 1.0 {
+            last_progress = Instant::now();
+            let fps = analysed as f64 / started.elapsed().as_secs_f64();
+            eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
+        }
+    }
+    if progress {
+        eprintln!();
+    }
+    jsonl.finish()?;
+    if let Some(v) = video {
+        v.finish()?;
+    }
+
+    let mut reasons = Vec::new();
+    if failed > 0 {
+        reasons.push(format!(
+            "{failed} frame(s) failed; first: {}",
+            first_error.unwrap_or_default()
+        ));
+    }
+    if source.failed_reads > 0 {
+        reasons.push(format!(
+            "{} unreadable frame(s) skipped in the stream",
+            source.failed_reads
+        ));
+    }
+    let seen = last_index.map_or(0, |i| i + 1);
+    let reported = info.frames_reported;
+    // Containers estimate counts from duration for some formats: allow 2%.
+    if !reached_end && reported > 0 && (seen as f64) < reported as f64 * 0.98 - 1.0 {
+        reasons.push(format!(
+            "stream ended after {seen} of {reported} frames the container reports"
+        ));
+    }
+    let complete = reasons.is_empty();
+    let wall = started.elapsed().as_secs_f64();
+    let summary = Summary {
+        tool: ToolInfo {
+            name: "rovvision",
+            version: env!("CARGO_PKG_VERSION"),
+        },
+        input: &info,
+        options: GuideOptions {
+            stride: args.stride,
+            start_s: args.start,
+            end_s: args.end,
+            png_every: args.png_every,
+            video_out: args.video_out,
+            params: &params,
+        },
+        frames_decoded: decoded,
+        frames_analysed: analysed,
+        frames_failed: failed,
+        decode_failures: source.failed_reads,
+        suggestions: counts,
+        wall_s: (wall * 1000.0).round() / 1000.0,
+        fps: if wall > 0.0 {
+            ((analysed as f64 / wall) * 100.0).round() / 100.0
+        } else {
+            0.0
+        },
+        complete,
+        incomplete_reason: (!complete).then(|| reasons.join("; ")),
+        outputs: Outputs {
+            guidance: GUIDANCE_FILE,
+            frames: frames_written,
+            video: args.video_out.then_some("annotated.mp4"),
+        },
+    };
+    let mut bytes = serde_json::to_vec_pretty(&summary)?;
+    bytes.push(b'\n');
+    output::write_atomic(&out.path(SUMMARY_FILE), &bytes)?;
+    if !args.quiet {
+        eprintln!(
+            "rovvision: {analysed} frames analysed in {wall:.1} s ({:.1} frames/s) -> {}",
+            summary.fps,
+            out_dir.display()
+        );
+    }
+    if complete {
+        Ok(exit::OK)
+    } else {
+        eprintln!(
+            "rovvision: warning: incomplete: {}",
+            summary.incomplete_reason.as_deref().unwrap_or("")
+        );
+        Ok(exit::PARTIAL)
+    }
+}

@@ -1,0 +1,80 @@
+//! Errors that reach the user, with the exit codes the README documents.
+
+use std::fmt;
+
+/// What went wrong, which decides the exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The input is missing, empty, unreadable or not a video/image.
+    Input,
+    /// The output cannot be created or written.
+    Output,
+    /// An option value is invalid.
+    Usage,
+}
+
+impl ErrorKind {
+    pub fn exit_code(self) -> i32 {
+        match self {
+            ErrorKind::Usage => exit::USAGE,
+            ErrorKind::Input => exit::INPUT,
+            ErrorKind::Output => exit::OUTPUT,
+        }
+    }
+}
+
+/// Exit codes (README "Exit codes").
+pub mod exit {
+    pub const OK: i32 = 0;
+    pub const INTERNAL: i32 = 1;
+    pub const USAGE: i32 = 2;
+    pub const INPUT: i32 = 3;
+    pub const OUTPUT: i32 = 4;
+    /// Output written, but some frames could not be decoded or analysed.
+    pub const PARTIAL: i32 = 5;
+}
+
+#[derive(Debug)]
+pub struct UserError {
+    pub kind: ErrorKind,
+    pub message: String,
+}
+
+impl fmt::Display for UserError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for UserError {}
+
+pub fn input_error(message: impl Into<String>) -> anyhow::Error {
+    UserError {
+        kind: ErrorKind::Input,
+        message: message.into(),
+    }
+    .into()
+}
+
+pub fn output_error(message: impl Into<String>) -> anyhow::Error {
+    UserError {
+        kind: ErrorKind::Output,
+        message: message.into(),
+    }
+    .into()
+}
+
+pub fn usage_error(message: impl Into<String>) -> anyhow::Error {
+    UserError {
+        kind: ErrorKind::Usage,
+        message: message.into(),
+    }
+    .into()
+}
+
+/// The exit code for an error chain: the first [`UserError`] in it decides.
+pub fn exit_code_of(err: &anyhow::Error) -> i32 {
+    err.chain()
+        .find_map(|e| e.downcast_ref::<UserError>())
+        .map_or(exit::INTERNAL, |u| u.kind.exit_code())
+}

@@ -1,0 +1,18 @@
+//! rovvision: line-feature visual guidance and valve-label detection for
+//! ROV dive video, after Chen (NTNU 2018), with the geometry of SPEC.md.
+//!
+//! The library is a chain of small stages ([`stages`]) run per frame by
+//! [`pipeline::Pipeline`]; [`report`] turns an analysis into SPEC's JSON,
+//! [`annotate`] draws it, [`video`] and [`output`] handle files, and
+//! [`scene`] renders synthetic test scenes with known geometry.
+
+pub mod annotate;
+pub mod error;
+pub mod geometry;
+pub mod output;
+pub mod params;
+pub mod pipeline;
+pub mod report;
+pub mod scene;
+pub mod stages;
+pub mod video;

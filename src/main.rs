@@ -1,0 +1,30 @@
+//! The `rovvision` binary: a thin front end over the library.
+
+mod cli;
+mod commands;
+
+use clap::Parser;
+use cli::{Cli, Command};
+use rovvision::error::exit_code_of;
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Guide(args) => commands::guide(args),
+        Command::Frame(args) => commands::frame(args),
+    };
+    let code = match result {
+        Ok(code) => code,
+        Err(err) => {
+            // One line: the chain of causes, outermost first.
+            let msg = err
+                .chain()
+                .map(|e| e.to_string())
+                .collect::<Vec<_>>()
+                .join(": ");
+            eprintln!("rovvision: error: {}", msg.replace('\n', " "));
+            exit_code_of(&err)
+        }
+    };
+    std::process::exit(code);
+}

@@ -1,0 +1,178 @@
+//! The per-frame pipeline: chains the stages and yields one analysis.
+
+use crate::geometry::{Camera, Point};
+use crate::params::Params;
+use crate::stages::classify::classify;
+use crate::stages::edges::edge_map;
+use crate::stages::hough::hough_lines;
+use crate::stages::interference::interference_mask;
+use crate::stages::labels::{detect_labels, overlay_mask, LabelBox};
+use crate::stages::merge::{merge_duplicates, MergeTolerance};
+use crate::stages::preprocess::{preprocess, to_bgr8};
+use crate::stages::refine::{refine, RefineConfig, Segment};
+use crate::stages::rotation::{
+    estimate_rotation, maneuver, reference_line, ClassifiedLine, Maneuver, Rotation,
+};
+use crate::stages::suggestion::{suggest, Suggestion};
+use crate::stages::translation::{estimate_translation, Translation};
+use crate::stages::vanishing::least_squares_intersection;
+use anyhow::Result;
+use opencv::core::Mat;
+use opencv::prelude::*;
+
+/// Everything the pipeline found in one frame.
+#[derive(Clone, Debug)]
+pub struct FrameAnalysis {
+    pub width: u32,
+    pub height: u32,
+    pub camera: Camera,
+    pub hough_count: usize,
+    /// Merged lines, strongest first. Lines whose normal no image line can
+    /// have are dropped (they never cross the frame).
+    pub lines: Vec<ClassifiedLine>,
+    pub rotation: Option<Rotation>,
+    pub maneuver: Option<Maneuver>,
+    pub vanishing_point: Option<Point>,
+    pub translation: Option<Translation>,
+    pub labels: Vec<LabelBox>,
+    pub suggestion: Suggestion,
+}
+
+impl FrameAnalysis {
+    pub fn by_class(&self) -> [usize; 6] {
+        let mut counts = [0; 6];
+        for l in &self.lines {
+            counts[(l.class.0 - 1) as usize] += 1;
+        }
+        counts
+    }
+}
+
+pub struct Pipeline {
+    params: Params,
+}
+
+impl Pipeline {
+    /// `params` must have passed [`Params::validate`].
+    pub fn new(params: Params) -> Self {
+        Pipeline { params }
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Analyses one image of any size, depth and channel count.
+    pub fn analyze(&self, image: &Mat) -> Result<FrameAnalysis> {
+        let p = &self.params;
+        let converted;
+        let bgr = if image.typ() == opencv::core::CV_8UC3 {
+            image
+        } else {
+            converted = to_bgr8(image)?;
+            &converted
+        };
+        let pre = preprocess(bgr)?;
+        let (w, h) = (pre.width, pre.height);
+        let fp = p.for_frame(w, h);
+        let camera = Camera::from_hfov(w, h, p.camera.hfov_deg, p.camera.tilt_deg);
+
+        let line_mask = interference_mask(&pre, p, &fp)?;
+        let edges = edge_map(&pre, &line_mask, p, &fp)?;
+        let hough = hough_lines(&edges.edges, p, &fp)?;
+        let merged = merge_duplicates(
+            &hough,
+            MergeTolerance {
+                theta_rad: p.merge_theta_rad,
+                rho_px: fp.merge_rho,
+            },
+        );
+
+        let edge_points = if p.refine_lines {
+            edges.points()?
+        } else {
+            Vec::new()
+        };
+        let refine_cfg = RefineConfig {
+            tolerance_px: fp.refine_tolerance,
+            max_gap_px: fp.refine_gap,
+            min_support: (fp.hough_votes as usize / 2).max(10),
+            max_turn_rad: 2f64.to_radians(),
+        };
+        let observed = |pt: Point| {
+            let (x, y) = (pt.x.round(), pt.y.round());
+            x >= 0.0
+                && y >= 0.0
+                && x < w as f64
+                && y < h as f64
+                && line_mask
+                    .at_2d::<u8>(y as i32, x as i32)
+                    .map_or(false, |v| *v > 0)
+        };
+        let lines: Vec<ClassifiedLine> = merged
+            .iter()
+            .filter_map(|m| {
+                let segment = if p.refine_lines {
+                    refine(
+                        &m.line,
+                        &edge_points,
+                        &refine_cfg,
+                        w as f64,
+                        h as f64,
+                        &observed,
+                    )
+                } else {
+                    let (a, b) = m.line.clip(w as f64, h as f64)?;
+                    Segment {
+                        line: m.line,
+                        start: a,
+                        end: b,
+                        support: 0,
+                    }
+                };
+                let class = classify(&segment.line)?;
+                Some(ClassifiedLine {
+                    segment,
+                    class,
+                    votes: m.votes,
+                })
+            })
+            .collect();
+
+        let rotation =
+            reference_line(&lines).map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
+        let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
+        let vanishing_point = least_squares_intersection(
+            lines
+                .iter()
+                .filter(|l| l.class.is_vertical())
+                .map(|l| l.line()),
+        );
+        let translation = rotation.as_ref().map(|r| {
+            estimate_translation(
+                &r.reference.segment,
+                &camera,
+                p.offset_tolerance,
+                p.camera.camera_height_m,
+            )
+        });
+
+        let label_mask = overlay_mask(&pre, p, &fp)?;
+        let labels = detect_labels(&pre, &label_mask, p, &fp)?;
+        let suggestion = suggest(rotation.as_ref(), translation.as_ref());
+
+        Ok(FrameAnalysis {
+            width: w,
+            height: h,
+            camera,
+            hough_count: hough.len(),
+            lines,
+            rotation,
+            maneuver,
+            vanishing_point,
+            translation,
+            labels,
+            suggestion,
+        })
+    }
+}

@@ -1,0 +1,93 @@
+//! Line-feature edges (thesis "Image enhancement and lines extraction"):
+//! V - S enhancement, Gaussian blur, Canny, then the interference mask.
+
+use super::preprocess::Preprocessed;
+use crate::geometry::Point;
+use crate::params::{FrameParams, Params};
+use anyhow::Result;
+use opencv::core::{self, Mat, Size, Vector};
+use opencv::imgproc;
+
+pub struct EdgeMap {
+    /// The masked Canny edges (255 = edge).
+    pub edges: Mat,
+}
+
+pub fn edge_map(
+    pre: &Preprocessed,
+    keep_mask: &Mat,
+    params: &Params,
+    fp: &FrameParams,
+) -> Result<EdgeMap> {
+    let mut vs = Mat::default();
+    core::subtract_def(&pre.v, &pre.s, &mut vs)?;
+    let mut blurred = Mat::default();
+    imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(fp.blur, fp.blur), 0.0)?;
+    let mut canny = Mat::default();
+    imgproc::canny_def(&blurred, &mut canny, params.canny_low, params.canny_high)?;
+    let mut edges = Mat::default();
+    core::bitwise_and_def(&canny, keep_mask, &mut edges)?;
+    Ok(EdgeMap { edges })
+}
+
+impl EdgeMap {
+    /// Coordinates of all edge pixels.
+    pub fn points(&self) -> Result<Vec<Point>> {
+        let mut idx: Vector<core::Point> = Vector::new();
+        if core::count_non_zero(&self.edges)? > 0 {
+            core::find_non_zero(&self.edges, &mut idx)?;
+        }
+        Ok(idx
+            .iter()
+            .map(|p| Point::new(p.x as f64, p.y as f64))
+            .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stages::preprocess::preprocess;
+    use opencv::core::{Rect, Scalar};
+
+    #[test]
+    fn grey_face_on_blue_water_gives_edges_on_its_outline_only() {
+        let mut img = Mat::new_rows_cols_with_default(
+            360,
+            640,
+            core::CV_8UC3,
+            Scalar::new(120.0, 90.0, 20.0, 0.0),
+        )
+        .unwrap();
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(200, 150, 300, 300),
+            Scalar::new(150.0, 170.0, 180.0, 0.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let pre = preprocess(&img).unwrap();
+        let params = Params::default();
+        let fp = params.for_frame(640, 360);
+        let keep =
+            Mat::new_rows_cols_with_default(360, 640, core::CV_8UC1, Scalar::all(255.0)).unwrap();
+        let em = edge_map(&pre, &keep, &params, &fp).unwrap();
+        let pts = em.points().unwrap();
+        assert!(pts.len() > 300, "{} edge pixels", pts.len());
+        // Edges hug the top side (y = 150) or the vertical sides (x = 200, 500).
+        for p in &pts {
+            let near_top = (p.y - 150.0).abs() <= 4.0;
+            let near_side = (p.x - 200.0).abs() <= 4.0 || (p.x - 500.0).abs() <= 4.0;
+            assert!(near_top || near_side, "stray edge at {:?}", p);
+        }
+        let masked =
+            Mat::new_rows_cols_with_default(360, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        assert!(edge_map(&pre, &masked, &params, &fp)
+            .unwrap()
+            .points()
+            .unwrap()
+            .is_empty());
+    }
+}

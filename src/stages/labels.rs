@@ -1,0 +1,322 @@
+//! Label segmentation (thesis 3.2, "shadow model"): closing of the grey
+//! image, minus V, histogram equalisation, a large Gaussian blur, Otsu and
+//! external contours, filtered by area, aspect ratio and ink.
+//!
+//! closing(grey) - V is a black-hat on the grey image that stays zero on
+//! saturated colours (grey < V there) and lights up dark strokes narrower
+//! than the kernel on a light plate: black text on yellow or white labels.
+//! This stage must not use the line-extraction mask, which erases exactly
+//! those plates; it masks only overlay text and the frame border.
+
+use super::interference::paint_border;
+use super::preprocess::Preprocessed;
+use crate::params::{FrameParams, Params};
+use anyhow::Result;
+use opencv::core::{self, Mat, Point, Rect, Scalar, Size, Vector};
+use opencv::imgproc;
+use serde::Serialize;
+
+/// An axis-aligned label box `[x, y, w, h]` in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LabelBox {
+    pub x: i32,
+    pub y: i32,
+    pub w: i32,
+    pub h: i32,
+    /// Fraction of the box covered by text ink.
+    pub ink: f64,
+}
+
+impl LabelBox {
+    pub fn bbox(&self) -> [i32; 4] {
+        [self.x, self.y, self.w, self.h]
+    }
+}
+
+/// 255 = keep: everything but white overlay text in the top and bottom
+/// bands and the frame border.
+pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
+    let (w, h) = (pre.width as i32, pre.height as i32);
+    let mut white = Mat::default();
+    core::subtract_def(&pre.v, &pre.s, &mut white)?;
+    let mut text = Mat::default();
+    imgproc::threshold(
+        &white,
+        &mut text,
+        params.mask_threshold,
+        255.0,
+        imgproc::THRESH_BINARY,
+    )?;
+    // Real labels may be white too: only the bands where burned-in overlay
+    // text sits are searched for it.
+    let band = ((params.overlay_band * h as f64).round() as i32).clamp(0, h);
+    if band * 2 < h {
+        let mid = Rect::new(0, band, w, h - 2 * band);
+        imgproc::rectangle(
+            &mut text,
+            mid,
+            Scalar::all(0.0),
+            imgproc::FILLED,
+            imgproc::LINE_8,
+            0,
+        )?;
+    }
+    let kernel = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(fp.overlay_dilate, fp.overlay_dilate),
+    )?;
+    let mut mask = Mat::default();
+    imgproc::dilate(
+        &text,
+        &mut mask,
+        &kernel,
+        Point::new(-1, -1),
+        1,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    paint_border(&mut mask, fp.border)?;
+    let mut keep = Mat::default();
+    core::bitwise_not_def(&mask, &mut keep)?;
+    Ok(keep)
+}
+
+pub fn detect_labels(
+    pre: &Preprocessed,
+    keep_mask: &Mat,
+    params: &Params,
+    fp: &FrameParams,
+) -> Result<Vec<LabelBox>> {
+    let kernel = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(fp.label_close, fp.label_close),
+    )?;
+    let mut closed = Mat::default();
+    imgproc::morphology_ex_def(&pre.gray, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
+    let mut shadowless = Mat::default();
+    core::subtract_def(&closed, &pre.v, &mut shadowless)?;
+    let mut cut = Mat::default();
+    core::bitwise_and_def(&shadowless, keep_mask, &mut cut)?;
+
+    let mut ink = Mat::default();
+    imgproc::threshold(
+        &cut,
+        &mut ink,
+        params.label_ink_level,
+        255.0,
+        imgproc::THRESH_BINARY,
+    )?;
+    if core::count_non_zero(&ink)? == 0 {
+        // Equalising and Otsu would turn pure noise into blobs.
+        return Ok(Vec::new());
+    }
+
+    let mut equalised = Mat::default();
+    imgproc::equalize_hist(&cut, &mut equalised)?;
+    let mut blurred = Mat::default();
+    imgproc::gaussian_blur_def(
+        &equalised,
+        &mut blurred,
+        Size::new(fp.label_blur, fp.label_blur),
+        0.0,
+    )?;
+    let mut otsu = Mat::default();
+    imgproc::threshold(
+        &blurred,
+        &mut otsu,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )?;
+    let mut blobs = Mat::default();
+    core::bitwise_and_def(&otsu, keep_mask, &mut blobs)?;
+
+    let mut contours: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours_def(
+        &blobs,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_SIMPLE,
+    )?;
+    let rects: Vec<Rect> = contours
+        .iter()
+        .map(|c| imgproc::bounding_rect(&c))
+        .collect::<opencv::Result<_>>()?;
+    let frame_area = (pre.width as f64) * (pre.height as f64);
+    let mut out = Vec::new();
+    for r in merge_words(rects) {
+        let area = (r.width as f64) * (r.height as f64);
+        if area <= 0.0 {
+            continue;
+        }
+        let aspect = r.width as f64 / r.height as f64;
+        if area < params.label_min_area * frame_area
+            || area > params.label_max_area * frame_area
+            || aspect < params.label_min_aspect
+            || aspect > params.label_max_aspect
+        {
+            continue;
+        }
+        let roi = Mat::roi(&ink, r)?;
+        let ink_fraction = core::count_non_zero(&roi)? as f64 / area;
+        if ink_fraction < params.label_min_ink {
+            continue;
+        }
+        out.push(LabelBox {
+            x: r.x,
+            y: r.y,
+            w: r.width,
+            h: r.height,
+            ink: ink_fraction,
+        });
+    }
+    out.sort_by_key(|b| (b.y, b.x));
+    Ok(out)
+}
+
+/// Joins blobs that are words of one text line: they overlap vertically by
+/// at least half the smaller height and the gap between them is at most
+/// the taller height. The 47 px blur joins letters, not always words.
+pub fn merge_words(mut rects: Vec<Rect>) -> Vec<Rect> {
+    let joinable = |a: &Rect, b: &Rect| {
+        let overlap = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
+        let gap = (a.x.max(b.x) - (a.x + a.width).min(b.x + b.width)).max(0);
+        overlap * 2 >= a.height.min(b.height) && gap <= a.height.max(b.height)
+    };
+    loop {
+        let mut merged = false;
+        'outer: for i in 0..rects.len() {
+            for j in i + 1..rects.len() {
+                if joinable(&rects[i], &rects[j]) {
+                    let (a, b) = (rects[i], rects[j]);
+                    let (x0, y0) = (a.x.min(b.x), a.y.min(b.y));
+                    let x1 = (a.x + a.width).max(b.x + b.width);
+                    let y1 = (a.y + a.height).max(b.y + b.height);
+                    rects[i] = Rect::new(x0, y0, x1 - x0, y1 - y0);
+                    rects.swap_remove(j);
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+        if !merged {
+            return rects;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stages::preprocess::preprocess;
+    use opencv::prelude::*;
+
+    /// Dark top plate lit from one side, with a yellow label carrying text.
+    fn plate_scene(with_label: bool) -> Mat {
+        let (w, h) = (640, 360);
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0)).unwrap();
+        for x in 0..w {
+            // Uneven light: bright on the left, dim on the right.
+            let g = 110.0 - 80.0 * x as f64 / w as f64;
+            imgproc::line(
+                &mut img,
+                Point::new(x, 0),
+                Point::new(x, h - 1),
+                Scalar::new(g, g + 5.0, g + 8.0, 0.0),
+                1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        if with_label {
+            let plate = Rect::new(380, 150, 150, 50);
+            imgproc::rectangle(
+                &mut img,
+                plate,
+                Scalar::new(10.0, 150.0, 170.0, 0.0),
+                -1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+            imgproc::put_text(
+                &mut img,
+                "V-101",
+                Point::new(392, 187),
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                1.0,
+                Scalar::all(10.0),
+                3,
+                imgproc::LINE_8,
+                false,
+            )
+            .unwrap();
+        }
+        img
+    }
+
+    fn run(img: &Mat) -> Vec<LabelBox> {
+        let pre = preprocess(img).unwrap();
+        let params = Params::default();
+        let fp = params.for_frame(pre.width, pre.height);
+        let keep = overlay_mask(&pre, &params, &fp).unwrap();
+        detect_labels(&pre, &keep, &params, &fp).unwrap()
+    }
+
+    #[test]
+    fn label_under_uneven_light_is_found() {
+        let boxes = run(&plate_scene(true));
+        assert_eq!(boxes.len(), 1, "{boxes:?}");
+        let b = boxes[0];
+        // Overlaps the plate [380, 150, 150, 50] substantially.
+        let ix = (b.x + b.w).min(530) - b.x.max(380);
+        let iy = (b.y + b.h).min(200) - b.y.max(150);
+        assert!(ix > 80 && iy > 25, "{b:?}");
+    }
+
+    #[test]
+    fn words_of_one_line_merge_other_lines_do_not() {
+        let words = vec![
+            Rect::new(100, 100, 80, 40),
+            Rect::new(200, 104, 90, 40),
+            Rect::new(100, 300, 80, 40),
+        ];
+        let mut m = merge_words(words);
+        m.sort_by_key(|r| r.y);
+        assert_eq!(
+            m,
+            vec![Rect::new(100, 100, 190, 44), Rect::new(100, 300, 80, 40)]
+        );
+    }
+
+    #[test]
+    fn plain_plate_has_no_labels() {
+        assert!(run(&plate_scene(false)).is_empty());
+    }
+
+    #[test]
+    fn overlay_text_in_the_top_band_is_masked() {
+        let mut img = plate_scene(false);
+        imgproc::put_text(
+            &mut img,
+            "DEPTH 123.4 m",
+            Point::new(20, 30),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.8,
+            Scalar::all(255.0),
+            2,
+            imgproc::LINE_8,
+            false,
+        )
+        .unwrap();
+        let pre = preprocess(&img).unwrap();
+        let params = Params::default();
+        let fp = params.for_frame(640, 360);
+        let keep = overlay_mask(&pre, &params, &fp).unwrap();
+        assert_eq!(*keep.at_2d::<u8>(22, 60).unwrap(), 0);
+        assert_eq!(*keep.at_2d::<u8>(180, 320).unwrap(), 255);
+        assert!(detect_labels(&pre, &keep, &params, &fp).unwrap().is_empty());
+    }
+}

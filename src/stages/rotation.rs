@@ -1,0 +1,182 @@
+//! Reference line and rotation (thesis step 1, SPEC section 4).
+
+use super::classify::LineClass;
+use crate::geometry::{Camera, Line};
+use crate::stages::refine::Segment;
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    Left,
+    Right,
+    Hold,
+}
+
+impl Direction {
+    /// Direction of a signed quantity (positive is right) with a hold band.
+    pub fn of(value: f64, tolerance: f64) -> Self {
+        if value.abs() < tolerance || value.abs() == 0.0 {
+            Direction::Hold
+        } else if value > 0.0 {
+            Direction::Right
+        } else {
+            Direction::Left
+        }
+    }
+
+    pub fn opposite(self) -> Self {
+        match self {
+            Direction::Left => Direction::Right,
+            Direction::Right => Direction::Left,
+            Direction::Hold => Direction::Hold,
+        }
+    }
+}
+
+/// A merged, refined, classified line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClassifiedLine {
+    pub segment: Segment,
+    pub class: LineClass,
+    pub votes: f64,
+}
+
+impl ClassifiedLine {
+    pub fn line(&self) -> &Line {
+        &self.segment.line
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rotation {
+    pub reference: ClassifiedLine,
+    pub image_angle_deg: f64,
+    pub psi_deg: f64,
+    pub yaw_correction_deg: f64,
+    pub direction: Direction,
+}
+
+/// Thesis step 1 orbit: sway opposite to the turn, then turn half of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Maneuver {
+    pub sway: Direction,
+    pub sway_m: f64,
+    pub turn_deg: f64,
+}
+
+/// The top-surface edge (class 1-3) closest to the image horizontal; ties
+/// go to the better-supported line.
+pub fn reference_line(lines: &[ClassifiedLine]) -> Option<ClassifiedLine> {
+    lines
+        .iter()
+        .filter(|l| l.class.is_horizontal())
+        .min_by(|a, b| {
+            let ka = a.line().image_angle_deg().abs();
+            let kb = b.line().image_angle_deg().abs();
+            ka.total_cmp(&kb).then(b.votes.total_cmp(&a.votes))
+        })
+        .copied()
+}
+
+pub fn estimate_rotation(
+    reference: ClassifiedLine,
+    camera: &Camera,
+    tolerance_deg: f64,
+) -> Rotation {
+    let psi = camera.psi_deg(reference.line());
+    let correction = -psi;
+    Rotation {
+        reference,
+        image_angle_deg: reference.line().image_angle_deg(),
+        psi_deg: psi,
+        yaw_correction_deg: correction,
+        direction: Direction::of(correction, tolerance_deg),
+    }
+}
+
+pub fn maneuver(rotation: &Rotation, sway_m: f64) -> Maneuver {
+    if rotation.direction == Direction::Hold {
+        return Maneuver {
+            sway: Direction::Hold,
+            sway_m: 0.0,
+            turn_deg: 0.0,
+        };
+    }
+    Maneuver {
+        sway: rotation.direction.opposite(),
+        sway_m,
+        turn_deg: rotation.yaw_correction_deg / 2.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Point;
+    use crate::stages::classify::classify;
+
+    fn classified(a: Point, b: Point) -> ClassifiedLine {
+        let line = Line::through(a, b);
+        ClassifiedLine {
+            segment: Segment {
+                line,
+                start: a,
+                end: b,
+                support: 100,
+            },
+            class: classify(&line).unwrap(),
+            votes: 100.0,
+        }
+    }
+
+    fn camera() -> Camera {
+        Camera::from_hfov(1280, 720, 2.0 * (0.8f64).atan().to_degrees(), 45.0)
+    }
+
+    #[test]
+    fn reference_is_the_most_horizontal_top_edge() {
+        let steep = classified(Point::new(0.0, 400.0), Point::new(640.0, 200.0));
+        let flat = classified(Point::new(101.0, 132.0), Point::new(869.0, 69.0));
+        let vertical = classified(Point::new(300.0, 0.0), Point::new(310.0, 700.0));
+        let r = reference_line(&[steep, vertical, flat]).unwrap();
+        assert_eq!(r, flat);
+        assert!(reference_line(&[vertical]).is_none());
+    }
+
+    #[test]
+    fn line_rising_right_means_turn_left() {
+        let r = estimate_rotation(
+            classified(Point::new(101.0, 132.0), Point::new(869.0, 69.0)),
+            &camera(),
+            1.0,
+        );
+        assert!(r.image_angle_deg > 0.0);
+        assert!((r.psi_deg - 10.0).abs() < 0.05);
+        assert!((r.yaw_correction_deg + 10.0).abs() < 0.05);
+        assert_eq!(r.direction, Direction::Left);
+        let m = maneuver(&r, 0.85);
+        assert_eq!(m.sway, Direction::Right);
+        assert!((m.turn_deg + 5.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn level_line_holds() {
+        let r = estimate_rotation(
+            classified(Point::new(100.0, 300.0), Point::new(1100.0, 300.0)),
+            &camera(),
+            1.0,
+        );
+        assert!(r.psi_deg.abs() < 1e-9);
+        assert_eq!(r.direction, Direction::Hold);
+        assert_eq!(maneuver(&r, 0.85).sway, Direction::Hold);
+    }
+
+    #[test]
+    fn direction_tolerance_band() {
+        assert_eq!(Direction::of(0.5, 1.0), Direction::Hold);
+        assert_eq!(Direction::of(-1.5, 1.0), Direction::Left);
+        assert_eq!(Direction::of(2.0, 1.0), Direction::Right);
+        assert_eq!(Direction::of(0.0, 0.0), Direction::Hold);
+    }
+}

@@ -1,0 +1,219 @@
+//! Video input (OpenCV's FFmpeg backend) and the annotated-video writer.
+
+use crate::error::{input_error, output_error};
+use anyhow::{Context, Result};
+use opencv::core::{Mat, Size};
+use opencv::prelude::*;
+use opencv::videoio::{self, VideoCapture, VideoWriter};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// After this many consecutive failed reads the stream is taken as ended.
+pub const MAX_CONSECUTIVE_FAILURES: u32 = 8;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct VideoInfo {
+    pub path: String,
+    pub width: u32,
+    pub height: u32,
+    pub fps: f64,
+    /// Frame count the container reports (0 when unknown; may be an estimate).
+    pub frames_reported: u64,
+    pub codec: String,
+}
+
+/// One decoded frame's position in the stream.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FramePos {
+    pub index: u64,
+    pub pts_ms: f64,
+}
+
+pub struct VideoSource {
+    cap: VideoCapture,
+    info: VideoInfo,
+    /// The first frame, decoded at open to prove the file is a video.
+    pending: Option<(Mat, f64)>,
+    next_index: u64,
+    /// Reads that failed before a later one succeeded.
+    pub failed_reads: u64,
+}
+
+fn fourcc_to_string(v: f64) -> String {
+    let code = v as u32;
+    let s: String = (0..4)
+        .map(|i| ((code >> (8 * i)) & 0xff) as u8)
+        .filter(|b| b.is_ascii_graphic())
+        .map(|b| b as char)
+        .collect();
+    if s.is_empty() {
+        "unknown".into()
+    } else {
+        s
+    }
+}
+
+impl VideoSource {
+    pub fn open(path: &Path) -> Result<Self> {
+        let shown = path.display();
+        let meta = std::fs::metadata(path)
+            .map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
+        if meta.is_dir() {
+            return Err(input_error(format!(
+                "{shown} is a directory, not a video file"
+            )));
+        }
+        if meta.len() == 0 {
+            return Err(input_error(format!("{shown} is empty")));
+        }
+        // Fail early with a clear message rather than inside FFmpeg.
+        std::fs::File::open(path).map_err(|e| input_error(format!("cannot open {shown}: {e}")))?;
+        let mut cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_FFMPEG)
+            .map_err(|e| input_error(format!("cannot open {shown} as video: {}", e.message)))?;
+        if !cap.is_opened().unwrap_or(false) {
+            return Err(input_error(format!(
+                "{shown} is not a readable video (unknown format, damaged or truncated)"
+            )));
+        }
+        let mut first = Mat::default();
+        let ok = cap.read(&mut first).unwrap_or(false);
+        if !ok || first.empty() {
+            return Err(input_error(format!(
+                "{shown} holds no decodable video frames"
+            )));
+        }
+        let pts = cap.get(videoio::CAP_PROP_POS_MSEC).unwrap_or(0.0);
+        let fps = cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0);
+        let count = cap.get(videoio::CAP_PROP_FRAME_COUNT).unwrap_or(0.0);
+        let info = VideoInfo {
+            path: path.display().to_string(),
+            width: first.cols() as u32,
+            height: first.rows() as u32,
+            fps: if fps.is_finite() && fps > 0.0 {
+                fps
+            } else {
+                0.0
+            },
+            frames_reported: if count.is_finite() && count > 0.0 {
+                count as u64
+            } else {
+                0
+            },
+            codec: fourcc_to_string(cap.get(videoio::CAP_PROP_FOURCC).unwrap_or(0.0)),
+        };
+        Ok(VideoSource {
+            cap,
+            info,
+            pending: Some((first, pts)),
+            next_index: 0,
+            failed_reads: 0,
+        })
+    }
+
+    pub fn info(&self) -> &VideoInfo {
+        &self.info
+    }
+
+    fn pts(&self, index: u64) -> f64 {
+        match self.cap.get(videoio::CAP_PROP_POS_MSEC) {
+            Ok(v) if v.is_finite() && v >= 0.0 => v,
+            _ if self.info.fps > 0.0 => index as f64 * 1000.0 / self.info.fps,
+            _ => 0.0,
+        }
+    }
+
+    /// Moves to the next frame (decoding it); `None` at the end of the
+    /// stream. Call [`VideoSource::retrieve`] to get its pixels.
+    pub fn next_frame(&mut self) -> Option<FramePos> {
+        if self.next_index == 0 {
+            if let Some((_, pts)) = &self.pending {
+                self.next_index = 1;
+                return Some(FramePos {
+                    index: 0,
+                    pts_ms: *pts,
+                });
+            }
+        }
+        self.pending = None;
+        let mut failures = 0;
+        loop {
+            if self.cap.grab().unwrap_or(false) {
+                let index = self.next_index;
+                self.next_index += 1;
+                self.failed_reads += failures as u64;
+                return Some(FramePos {
+                    index,
+                    pts_ms: self.pts(index),
+                });
+            }
+            failures += 1;
+            if failures >= MAX_CONSECUTIVE_FAILURES {
+                return None;
+            }
+        }
+    }
+
+    /// The pixels of the frame [`VideoSource::next_frame`] moved to.
+    pub fn retrieve(&mut self, frame: &mut Mat) -> Result<bool> {
+        if let Some((first, _)) = self.pending.take() {
+            *frame = first;
+            return Ok(true);
+        }
+        Ok(self.cap.retrieve_def(frame).unwrap_or(false) && !frame.empty())
+    }
+}
+
+/// Writes annotated frames to `<final>.partial.mp4`, renamed on `finish`,
+/// so an interrupted run never leaves a video that looks complete.
+pub struct AnnotatedVideo {
+    writer: VideoWriter,
+    partial: PathBuf,
+    target: PathBuf,
+}
+
+impl AnnotatedVideo {
+    pub fn create(target: &Path, fps: f64, width: u32, height: u32) -> Result<Self> {
+        let partial = target.with_extension("partial.mp4");
+        let fourcc = VideoWriter::fourcc('m', 'p', '4', 'v')?;
+        let fps = if fps > 0.0 { fps } else { 25.0 };
+        let writer = VideoWriter::new(
+            partial.as_os_str(),
+            fourcc,
+            fps,
+            Size::new(width as i32, height as i32),
+            true,
+        )
+        .map_err(|e| {
+            output_error(format!(
+                "cannot create {}: {}",
+                partial.display(),
+                e.message
+            ))
+        })?;
+        if !writer.is_opened()? {
+            return Err(output_error(format!(
+                "cannot create video {}",
+                partial.display()
+            )));
+        }
+        Ok(AnnotatedVideo {
+            writer,
+            partial,
+            target: target.to_path_buf(),
+        })
+    }
+
+    pub fn write(&mut self, frame: &Mat) -> Result<()> {
+        self.writer
+            .write(frame)
+            .context("writing annotated video frame")?;
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> Result<()> {
+        self.writer.release()?;
+        std::fs::rename(&self.partial, &self.target)
+            .map_err(|e| output_error(format!("cannot write {}: {e}", self.target.display())))?;
+        Ok(())
+    }
+}
