@@ -109,6 +109,9 @@ pub struct AnalysisArgs {
     #[arg(long, allow_negative_numbers = true, help_heading = "Camera")]
     pub camera_height_m: Option<f64>,
 
+    /// A top-edge segment shorter than this fraction of the frame width cannot be the reference line.
+    #[arg(long, default_value_t = 0.1, help_heading = "Guidance")]
+    pub reference_min_length: f64,
     /// |yaw correction| below this many degrees is "hold".
     #[arg(long, default_value_t = 1.0, help_heading = "Guidance")]
     pub yaw_tolerance_deg: f64,
@@ -211,6 +214,7 @@ impl AnalysisArgs {
             merge_theta_rad: self.merge_theta_rad,
             merge_rho_px: self.merge_rho_px,
             refine_lines: !self.no_refine,
+            reference_min_length: self.reference_min_length,
             yaw_tolerance_deg: self.yaw_tolerance_deg,
             offset_tolerance: self.offset_tolerance,
             maneuver_sway_m: self.maneuver_sway_m,

@@ -52,6 +52,9 @@ pub struct Params {
     /// Fit each merged line to its edge pixels (sub-degree accuracy) and
     /// find its visible extent.
     pub refine_lines: bool,
+    /// A refined top-edge segment shorter than this fraction of the frame
+    /// width cannot be the reference line (clutter, insets, label edges).
+    pub reference_min_length: f64,
     /// |yaw correction| below this is "hold".
     pub yaw_tolerance_deg: f64,
     /// |lateral target offset| below this fraction of the frame width is "hold".
@@ -96,6 +99,7 @@ impl Default for Params {
             merge_theta_rad: 0.25,
             merge_rho_px: 40.0,
             refine_lines: true,
+            reference_min_length: 0.1,
             yaw_tolerance_deg: 1.0,
             offset_tolerance: 0.03,
             maneuver_sway_m: 0.85,
@@ -152,6 +156,7 @@ impl Params {
             ("--merge-theta-rad", self.merge_theta_rad),
             ("--yaw-tolerance-deg", self.yaw_tolerance_deg),
             ("--offset-tolerance", self.offset_tolerance),
+            ("--reference-min-length", self.reference_min_length),
             ("--maneuver-sway-m", self.maneuver_sway_m),
         ];
         for (name, v) in non_negative {

@@ -1,7 +1,7 @@
 //! Interference mask for line extraction (thesis "Removal of interfere
 //! information"): yellow (S - H) plus white (V - S), thresholded, dilated,
-//! with the frame border, inverted so 255 means "keep". Departure: a 3x3
-//! median before the threshold, so isolated noise pixels mask nothing.
+//! with the frame border, inverted so 255 means "keep". Departure: isolated
+//! pixels above the threshold are dropped before dilating.
 
 use super::preprocess::Preprocessed;
 use crate::params::{FrameParams, Params};
@@ -29,6 +29,29 @@ pub fn paint_border(mask: &mut Mat, border: i32) -> Result<()> {
     Ok(())
 }
 
+/// Keeps set pixels with at least two set 8-neighbours. Without this every
+/// noise pixel above the threshold blanks a whole dilation square, cutting
+/// real edges into pieces; a 1-px text stroke still has two neighbours.
+pub fn drop_isolated_pixels(binary: &Mat) -> Result<Mat> {
+    let mut ones = Mat::default();
+    imgproc::threshold(binary, &mut ones, 0.0, 1.0, imgproc::THRESH_BINARY)?;
+    let mut count = Mat::default();
+    imgproc::box_filter(
+        &ones,
+        &mut count,
+        -1,
+        Size::new(3, 3),
+        Point::new(-1, -1),
+        false,
+        core::BORDER_CONSTANT,
+    )?;
+    let mut dense = Mat::default();
+    imgproc::threshold(&count, &mut dense, 2.5, 255.0, imgproc::THRESH_BINARY)?;
+    let mut out = Mat::default();
+    core::bitwise_and_def(&dense, binary, &mut out)?;
+    Ok(out)
+}
+
 pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
     let mut yellow = Mat::default();
     core::subtract_def(&pre.s, &pre.h, &mut yellow)?;
@@ -36,18 +59,15 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
     core::subtract_def(&pre.v, &pre.s, &mut white)?;
     let mut sum = Mat::default();
     core::add_def(&yellow, &white, &mut sum)?;
-    // A 3x3 median first: without it every noise pixel above the threshold
-    // blanks a whole dilation square, cutting real edges into pieces.
-    let mut smooth = Mat::default();
-    imgproc::median_blur(&sum, &mut smooth, 3)?;
-    let mut labels = Mat::default();
+    let mut raw = Mat::default();
     imgproc::threshold(
-        &smooth,
-        &mut labels,
+        &sum,
+        &mut raw,
         params.mask_threshold,
         255.0,
         imgproc::THRESH_BINARY,
     )?;
+    let labels = drop_isolated_pixels(&raw)?;
     let kernel = imgproc::get_structuring_element_def(
         imgproc::MORPH_RECT,
         Size::new(fp.mask_dilate, fp.mask_dilate),
@@ -72,6 +92,34 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
 mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
+
+    #[test]
+    fn isolated_pixels_go_thin_strokes_stay() {
+        let mut m =
+            Mat::new_rows_cols_with_default(40, 40, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        *m.at_2d_mut::<u8>(5, 5).unwrap() = 255;
+        *m.at_2d_mut::<u8>(20, 30).unwrap() = 255;
+        *m.at_2d_mut::<u8>(20, 31).unwrap() = 255;
+        imgproc::line(
+            &mut m,
+            Point::new(10, 30),
+            Point::new(30, 30),
+            Scalar::all(255.0),
+            1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let out = drop_isolated_pixels(&m).unwrap();
+        assert_eq!(*out.at_2d::<u8>(5, 5).unwrap(), 0);
+        assert_eq!(*out.at_2d::<u8>(20, 30).unwrap(), 0);
+        assert_eq!(*out.at_2d::<u8>(30, 20).unwrap(), 255);
+        assert_eq!(
+            core::count_non_zero(&out).unwrap(),
+            19,
+            "stroke minus its two end pixels"
+        );
+    }
 
     #[test]
     fn white_text_and_border_are_masked_water_is_kept() {

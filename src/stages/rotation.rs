@@ -66,11 +66,13 @@ pub struct Maneuver {
 }
 
 /// The top-surface edge (class 1-3) closest to the image horizontal; ties
-/// go to the better-supported line.
-pub fn reference_line(lines: &[ClassifiedLine]) -> Option<ClassifiedLine> {
+/// go to the better-supported line. Refined segments shorter than
+/// `min_length` px are not candidates (unrefined lines have no extent).
+pub fn reference_line(lines: &[ClassifiedLine], min_length: f64) -> Option<ClassifiedLine> {
     lines
         .iter()
         .filter(|l| l.class.is_horizontal())
+        .filter(|l| l.segment.support == 0 || l.segment.length() >= min_length)
         .min_by(|a, b| {
             let ka = a.line().image_angle_deg().abs();
             let kb = b.line().image_angle_deg().abs();
@@ -139,9 +141,11 @@ mod tests {
         let steep = classified(Point::new(0.0, 400.0), Point::new(640.0, 200.0));
         let flat = classified(Point::new(101.0, 132.0), Point::new(869.0, 69.0));
         let vertical = classified(Point::new(300.0, 0.0), Point::new(310.0, 700.0));
-        let r = reference_line(&[steep, vertical, flat]).unwrap();
+        let r = reference_line(&[steep, vertical, flat], 100.0).unwrap();
         assert_eq!(r, flat);
-        assert!(reference_line(&[vertical]).is_none());
+        assert!(reference_line(&[vertical], 100.0).is_none());
+        // Too short to be a module edge: the steeper long line wins.
+        assert_eq!(reference_line(&[steep, flat], 1000.0).unwrap(), steep);
     }
 
     #[test]
