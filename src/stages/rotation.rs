@@ -145,7 +145,8 @@ mod tests {
         assert_eq!(r, flat);
         assert!(reference_line(&[vertical], 100.0).is_none());
         // Too short to be a module edge: the steeper long line wins.
-        assert_eq!(reference_line(&[steep, flat], 1000.0).unwrap(), steep);
+        let stub = classified(Point::new(500.0, 300.0), Point::new(560.0, 300.0));
+        assert_eq!(reference_line(&[steep, stub], 100.0).unwrap(), steep);
     }
 
     #[test]
