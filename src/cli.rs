@@ -171,6 +171,9 @@ pub struct AnalysisArgs {
     /// Label stage: Gaussian blur before Otsu, px (made odd).
     #[arg(long, default_value_t = 47.0, help_heading = "Labels")]
     pub label_blur_px: f64,
+    /// Label stage: black-hat responses below this many grey levels are treated as sensor noise.
+    #[arg(long, default_value_t = 12.0, help_heading = "Labels")]
+    pub label_noise_floor: f64,
     /// Label stage: black-hat level that counts as text ink (grey levels).
     #[arg(long, default_value_t = 50.0, help_heading = "Labels")]
     pub label_ink_level: f64,
@@ -220,6 +223,7 @@ impl AnalysisArgs {
             maneuver_sway_m: self.maneuver_sway_m,
             label_close_px: self.label_close_px,
             label_blur_px: self.label_blur_px,
+            label_noise_floor: self.label_noise_floor,
             label_ink_level: self.label_ink_level,
             label_min_ink: self.label_min_ink,
             label_min_area: self.label_min_area,

@@ -8,6 +8,11 @@ use cli::{Cli, Command};
 use rovvision::error::exit_code_of;
 
 fn main() {
+    // FFmpeg prints its own errors ("moov atom not found") to stderr; ours
+    // say the same in one line. A user who sets the variable sees FFmpeg's.
+    if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
+        std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
+    }
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Guide(args) => commands::guide(args),

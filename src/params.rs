@@ -65,6 +65,8 @@ pub struct Params {
     pub label_close_px: f64,
     /// Label stage: Gaussian blur before Otsu, px.
     pub label_blur_px: f64,
+    /// Label stage: black-hat responses below this are sensor noise.
+    pub label_noise_floor: f64,
     /// Label stage: a black-hat response of at least this many grey levels
     /// counts as text ink.
     pub label_ink_level: f64,
@@ -105,6 +107,7 @@ impl Default for Params {
             maneuver_sway_m: 0.85,
             label_close_px: 11.0,
             label_blur_px: 47.0,
+            label_noise_floor: 12.0,
             label_ink_level: 50.0,
             label_min_ink: 0.04,
             label_min_area: 0.001,

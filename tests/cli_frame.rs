@@ -31,6 +31,7 @@ fn spec_worked_example_gives_plus_ten_degrees() {
     let img = face_below_edge(1280, 720, (101, 132), (869, 69));
     let v = frame_json(&img, &["--hfov-deg", &hfov, "--tilt-deg", "45"]);
     let psi = v["rotation"]["psi_deg"].as_f64().unwrap();
+    eprintln!("SPEC worked example: psi = {psi}");
     assert!((psi - 10.0).abs() <= 0.5, "psi {psi}");
     assert_eq!(v["rotation"]["direction"], "left");
     assert_eq!(v["suggestion"], "rotate_left");
@@ -48,6 +49,7 @@ fn spec_worked_example_mirror_gives_minus_ten_degrees() {
     let img = face_below_edge(1280, 720, (411, 69), (1179, 132));
     let v = frame_json(&img, &["--hfov-deg", &hfov]);
     let psi = v["rotation"]["psi_deg"].as_f64().unwrap();
+    eprintln!("SPEC worked example, mirrored: psi = {psi}");
     assert!((psi + 10.0).abs() <= 0.5, "psi {psi}");
     assert_eq!(v["suggestion"], "rotate_right");
     assert_eq!(v["maneuver"]["sway"], "left");
@@ -80,7 +82,12 @@ fn annotated_png_is_written() {
     let input = dir.path().join("in.png");
     let png = dir.path().join("out.png");
     write_image(&input, &face_below_edge(640, 360, (50, 200), (600, 180)));
-    let out = run(&["frame", input.to_str().unwrap(), "--png", png.to_str().unwrap()]);
+    let out = run(&[
+        "frame",
+        input.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (640, 360));
@@ -88,7 +95,13 @@ fn annotated_png_is_written() {
 
 #[test]
 fn no_structure_means_search_and_nulls() {
-    let img = Mat::new_rows_cols_with_default(480, 640, core::CV_8UC3, Scalar::new(120.0, 90.0, 20.0, 0.0)).unwrap();
+    let img = Mat::new_rows_cols_with_default(
+        480,
+        640,
+        core::CV_8UC3,
+        Scalar::new(120.0, 90.0, 20.0, 0.0),
+    )
+    .unwrap();
     let v = frame_json(&img, &[]);
     assert_eq!(v["suggestion"], "search");
     assert!(v["rotation"].is_null() && v["maneuver"].is_null() && v["translation"].is_null());
@@ -98,12 +111,29 @@ fn no_structure_means_search_and_nulls() {
 
 #[test]
 fn exactly_parallel_verticals_give_no_vanishing_point() {
-    let mut img = Mat::new_rows_cols_with_default(480, 640, core::CV_8UC3, Scalar::new(120.0, 90.0, 20.0, 0.0)).unwrap();
+    let mut img = Mat::new_rows_cols_with_default(
+        480,
+        640,
+        core::CV_8UC3,
+        Scalar::new(120.0, 90.0, 20.0, 0.0),
+    )
+    .unwrap();
     for x in [150, 450] {
-        imgproc::rectangle(&mut img, core::Rect::new(x, 0, 40, 480), Scalar::new(150.0, 170.0, 180.0, 0.0), -1, imgproc::LINE_8, 0).unwrap();
+        imgproc::rectangle(
+            &mut img,
+            core::Rect::new(x, 0, 40, 480),
+            Scalar::new(150.0, 170.0, 180.0, 0.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
     }
     let v = frame_json(&img, &[]);
-    let verticals: u64 = v["lines"]["by_class"].as_array().unwrap()[3..].iter().map(|x| x.as_u64().unwrap()).sum();
+    let verticals: u64 = v["lines"]["by_class"].as_array().unwrap()[3..]
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .sum();
     assert!(verticals >= 2, "{v}");
     assert!(v["vanishing_point"].is_null(), "{v}");
 }
@@ -111,7 +141,13 @@ fn exactly_parallel_verticals_give_no_vanishing_point() {
 #[test]
 fn odd_images_are_analysed() {
     // 1x1, 8x8, 16-bit, 4-channel and grey images: no crash, valid output.
-    for (w, h, typ) in [(1, 1, core::CV_8UC3), (8, 8, core::CV_8UC3), (333, 211, core::CV_16UC3), (320, 240, core::CV_8UC4), (320, 240, core::CV_8UC1)] {
+    for (w, h, typ) in [
+        (1, 1, core::CV_8UC3),
+        (8, 8, core::CV_8UC3),
+        (333, 211, core::CV_16UC3),
+        (320, 240, core::CV_8UC4),
+        (320, 240, core::CV_8UC1),
+    ] {
         let img = Mat::new_rows_cols_with_default(h, w, typ, Scalar::all(100.0)).unwrap();
         let v = frame_json(&img, &[]);
         assert_eq!(v["suggestion"], "search");
@@ -122,14 +158,26 @@ fn odd_images_are_analysed() {
 fn bad_inputs_fail_with_one_line_and_code_3() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("nope.png");
-    assert_fails(&run(&["frame", missing.to_str().unwrap()]), 3, "cannot read");
+    assert_fails(
+        &run(&["frame", missing.to_str().unwrap()]),
+        3,
+        "cannot read",
+    );
     let empty = dir.path().join("empty.png");
     std::fs::write(&empty, b"").unwrap();
     assert_fails(&run(&["frame", empty.to_str().unwrap()]), 3, "empty");
     let text = dir.path().join("notes.png");
     std::fs::write(&text, b"this is not an image\n").unwrap();
-    assert_fails(&run(&["frame", text.to_str().unwrap()]), 3, "not a readable image");
-    assert_fails(&run(&["frame", dir.path().to_str().unwrap()]), 3, "directory");
+    assert_fails(
+        &run(&["frame", text.to_str().unwrap()]),
+        3,
+        "not a readable image",
+    );
+    assert_fails(
+        &run(&["frame", dir.path().to_str().unwrap()]),
+        3,
+        "directory",
+    );
 }
 
 #[test]
@@ -156,7 +204,12 @@ fn unwritable_png_path_fails_with_code_4() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("in.png");
     write_image(&input, &face_below_edge(64, 64, (5, 30), (60, 30)));
-    let out = run(&["frame", input.to_str().unwrap(), "--png", "/proc/rovvision/out.png"]);
+    let out = run(&[
+        "frame",
+        input.to_str().unwrap(),
+        "--png",
+        "/proc/rovvision/out.png",
+    ]);
     assert_fails(&out, 4, "cannot write");
 }
 

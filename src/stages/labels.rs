@@ -95,8 +95,18 @@ pub fn detect_labels(
     imgproc::morphology_ex_def(&pre.gray, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
     let mut shadowless = Mat::default();
     core::subtract_def(&closed, &pre.v, &mut shadowless)?;
+    let mut masked = Mat::default();
+    core::bitwise_and_def(&shadowless, keep_mask, &mut masked)?;
+    // Departure: responses below the noise floor are zeroed, or histogram
+    // equalisation turns sensor noise on flat surfaces into blobs.
     let mut cut = Mat::default();
-    core::bitwise_and_def(&shadowless, keep_mask, &mut cut)?;
+    imgproc::threshold(
+        &masked,
+        &mut cut,
+        params.label_noise_floor,
+        0.0,
+        imgproc::THRESH_TOZERO,
+    )?;
 
     let mut ink = Mat::default();
     imgproc::threshold(
@@ -138,13 +148,23 @@ pub fn detect_labels(
         imgproc::RETR_EXTERNAL,
         imgproc::CHAIN_APPROX_SIMPLE,
     )?;
-    let rects: Vec<Rect> = contours
-        .iter()
-        .map(|c| imgproc::bounding_rect(&c))
-        .collect::<opencv::Result<_>>()?;
     let frame_area = (pre.width as f64) * (pre.height as f64);
+    let ink_of = |r: Rect| -> Result<f64> {
+        let area = (r.width as f64) * (r.height as f64);
+        Ok(core::count_non_zero(&Mat::roi(&ink, r)?)? as f64 / area.max(1.0))
+    };
+    // Only inked blobs of some size can be words; merging noise specks
+    // would chain them into one frame-wide box.
+    let mut words = Vec::new();
+    for c in contours.iter() {
+        let r = imgproc::bounding_rect(&c)?;
+        let area = (r.width as f64) * (r.height as f64);
+        if area >= 0.25 * params.label_min_area * frame_area && ink_of(r)? >= params.label_min_ink {
+            words.push(r);
+        }
+    }
     let mut out = Vec::new();
-    for r in merge_words(rects) {
+    for r in merge_words(words) {
         let area = (r.width as f64) * (r.height as f64);
         if area <= 0.0 {
             continue;
@@ -157,8 +177,7 @@ pub fn detect_labels(
         {
             continue;
         }
-        let roi = Mat::roi(&ink, r)?;
-        let ink_fraction = core::count_non_zero(&roi)? as f64 / area;
+        let ink_fraction = ink_of(r)?;
         if ink_fraction < params.label_min_ink {
             continue;
         }

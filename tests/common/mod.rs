@@ -25,11 +25,17 @@ pub fn shared_data(name: &str) -> PathBuf {
 }
 
 pub fn run(args: &[&str]) -> Output {
-    Command::new(bin()).args(args).output().expect("binary runs")
+    Command::new(bin())
+        .args(args)
+        .output()
+        .expect("binary runs")
 }
 
 pub fn run_os(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(bin()).args(args).output().expect("binary runs")
+    Command::new(bin())
+        .args(args)
+        .output()
+        .expect("binary runs")
 }
 
 pub fn stderr(o: &Output) -> String {
@@ -41,20 +47,42 @@ pub fn assert_fails(o: &Output, code: i32, needle: &str) {
     let err = stderr(o);
     assert_eq!(o.status.code(), Some(code), "stderr: {err}");
     assert!(!err.contains("panicked"), "panic: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line expected: {err}");
-    assert!(err.to_lowercase().contains(&needle.to_lowercase()), "'{needle}' not in: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "one line expected: {err}"
+    );
+    assert!(
+        err.to_lowercase().contains(&needle.to_lowercase()),
+        "'{needle}' not in: {err}"
+    );
 }
 
 /// Blue-green water with a light module face below the edge a-b, its sides
 /// running straight down to the bottom of the frame.
 pub fn face_below_edge(w: i32, h: i32, a: (i32, i32), b: (i32, i32)) -> Mat {
-    let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::new(120.0, 90.0, 20.0, 0.0)).unwrap();
-    let pts: Vector<Point> = [Point::new(a.0, a.1), Point::new(b.0, b.1), Point::new(b.0, h + 50), Point::new(a.0, h + 50)]
-        .into_iter()
-        .collect();
+    let mut img =
+        Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::new(120.0, 90.0, 20.0, 0.0))
+            .unwrap();
+    let pts: Vector<Point> = [
+        Point::new(a.0, a.1),
+        Point::new(b.0, b.1),
+        Point::new(b.0, h + 50),
+        Point::new(a.0, h + 50),
+    ]
+    .into_iter()
+    .collect();
     let mut polys: Vector<Vector<Point>> = Vector::new();
     polys.push(pts);
-    imgproc::fill_poly(&mut img, &polys, Scalar::new(150.0, 170.0, 180.0, 0.0), imgproc::LINE_AA, 0, Point::new(0, 0)).unwrap();
+    imgproc::fill_poly(
+        &mut img,
+        &polys,
+        Scalar::new(150.0, 170.0, 180.0, 0.0),
+        imgproc::LINE_AA,
+        0,
+        Point::new(0, 0),
+    )
+    .unwrap();
     img
 }
 
@@ -63,19 +91,35 @@ pub fn write_image(path: &Path, img: &Mat) {
 }
 
 pub fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("bad JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)))
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("bad JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)))
 }
 
 /// Every number in a JSON value is finite (serde_json cannot hold NaN, so
 /// this checks that nothing was written as null where a number belongs
 /// by walking the known numeric fields).
 pub fn assert_guidance_shape(v: &serde_json::Value) {
-    for key in ["frame", "pts_ms", "lines", "rotation", "maneuver", "vanishing_point", "translation", "labels", "suggestion"] {
+    for key in [
+        "frame",
+        "pts_ms",
+        "lines",
+        "rotation",
+        "maneuver",
+        "vanishing_point",
+        "translation",
+        "labels",
+        "suggestion",
+    ] {
         assert!(v.get(key).is_some(), "missing {key} in {v}");
     }
     let lines = &v["lines"];
     assert!(lines["hough"].is_u64() && lines["merged"].is_u64());
-    let by_class: Vec<u64> = lines["by_class"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap()).collect();
+    let by_class: Vec<u64> = lines["by_class"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
     assert_eq!(by_class.len(), 6);
     let items = lines["items"].as_array().unwrap();
     assert_eq!(items.len() as u64, lines["merged"].as_u64().unwrap());
@@ -84,7 +128,12 @@ pub fn assert_guidance_shape(v: &serde_json::Value) {
         let rho = it[0].as_f64().unwrap();
         let theta = it[1].as_f64().unwrap();
         let class = it[2].as_u64().unwrap();
-        assert!(rho >= 0.0 && (0.0..std::f64::consts::TAU + 1e-4).contains(&theta) && (1..=6).contains(&class), "{it}");
+        assert!(
+            rho >= 0.0
+                && (0.0..std::f64::consts::TAU + 1e-4).contains(&theta)
+                && (1..=6).contains(&class),
+            "{it}"
+        );
     }
     if !v["rotation"].is_null() {
         let r = &v["rotation"];
@@ -99,12 +148,28 @@ pub fn assert_guidance_shape(v: &serde_json::Value) {
         assert_eq!(v["suggestion"], "search");
     }
     if !v["vanishing_point"].is_null() {
-        assert!(v["vanishing_point"]["x"].as_f64().is_some() && v["vanishing_point"]["y"].as_f64().is_some());
+        assert!(
+            v["vanishing_point"]["x"].as_f64().is_some()
+                && v["vanishing_point"]["y"].as_f64().is_some()
+        );
     }
     for l in v["labels"].as_array().unwrap() {
-        let b: Vec<i64> = l["bbox"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
+        let b: Vec<i64> = l["bbox"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_i64().unwrap())
+            .collect();
         assert!(b.len() == 4 && b[2] > 0 && b[3] > 0);
     }
     let s = v["suggestion"].as_str().unwrap();
-    assert!(["rotate_left", "rotate_right", "move_left", "move_right", "hold", "search"].contains(&s));
+    assert!([
+        "rotate_left",
+        "rotate_right",
+        "move_left",
+        "move_right",
+        "hold",
+        "search"
+    ]
+    .contains(&s));
 }

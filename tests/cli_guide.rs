@@ -1,0 +1,319 @@
+//! `rovvision guide` end to end on the bundled fixture clip, and its errors.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+use std::path::Path;
+
+fn read_jsonl(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad line ({e}): {l}")))
+        .collect()
+}
+
+fn truth() -> Vec<Value> {
+    read_jsonl(&fixture("module_sweep.gt.jsonl"))
+}
+
+#[test]
+fn fixture_clip_gives_right_guidance_every_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("review");
+    let o = run(&[
+        "guide",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--png-every",
+        "10",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let lines = read_jsonl(&out.join("guidance.jsonl"));
+    let gt = truth();
+    assert_eq!(lines.len(), gt.len());
+    let mut prev_pts = -1.0;
+    let (mut psi_checked, mut turn_checked, mut sway_checked) = (0, 0, 0);
+    for (i, v) in lines.iter().enumerate() {
+        assert_guidance_shape(v);
+        assert_eq!(v["frame"].as_u64().unwrap(), i as u64);
+        let pts = v["pts_ms"].as_f64().unwrap();
+        assert!(pts > prev_pts, "pts must increase: {pts} after {prev_pts}");
+        prev_pts = pts;
+        let g = &gt[i];
+        let true_psi = g["psi_deg"].as_f64().unwrap();
+        let r = &v["rotation"];
+        assert!(!r.is_null(), "frame {i}: no rotation");
+        let psi = r["psi_deg"].as_f64().unwrap();
+        assert!(
+            (psi - true_psi).abs() < 0.5,
+            "frame {i}: psi {psi} truth {true_psi}"
+        );
+        psi_checked += 1;
+        if true_psi.abs() >= 3.0 {
+            let want = if true_psi > 0.0 {
+                "rotate_left"
+            } else {
+                "rotate_right"
+            };
+            assert_eq!(v["suggestion"], want, "frame {i}");
+            turn_checked += 1;
+        }
+        let lateral = g["lateral_m"].as_f64().unwrap();
+        if true_psi.abs() < 1.0 && lateral.abs() >= 0.25 {
+            let want = if lateral > 0.0 {
+                "move_right"
+            } else {
+                "move_left"
+            };
+            assert_eq!(v["suggestion"], want, "frame {i}: lateral {lateral}");
+            sway_checked += 1;
+        }
+        // The label plate is found, overlapping its true box.
+        let want = g["labels"].as_array().unwrap();
+        if let Some(t) = want.first() {
+            let iou = v["labels"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|l| iou(&l["bbox"], t))
+                .fold(0.0, f64::max);
+            assert!(
+                iou >= 0.3,
+                "frame {i}: label IoU {iou}: {} vs {t}",
+                v["labels"]
+            );
+        }
+    }
+    assert!(
+        psi_checked == 48 && turn_checked >= 12 && sway_checked >= 8,
+        "{psi_checked} {turn_checked} {sway_checked}"
+    );
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["complete"], true);
+    assert_eq!(summary["frames_analysed"], 48);
+    assert_eq!(summary["frames_failed"], 0);
+    assert_eq!(summary["input"]["width"], 1280);
+    assert_eq!(summary["input"]["height"], 720);
+    let total: u64 = summary["suggestions"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(total, 48);
+    let frames = summary["outputs"]["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 5, "frames 0, 10, 20, 30, 40");
+    for f in frames {
+        let png = image::open(out.join(f.as_str().unwrap())).unwrap();
+        assert_eq!((png.width(), png.height()), (1280, 720));
+    }
+    // No temporary files are left behind.
+    for e in std::fs::read_dir(&out).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(
+            !name.contains(".tmp") && !name.contains("partial"),
+            "left over: {name}"
+        );
+    }
+}
+
+fn iou(a: &Value, b: &Value) -> f64 {
+    let f = |v: &Value| -> [f64; 4] {
+        let a = v.as_array().unwrap();
+        [0, 1, 2, 3].map(|i| a[i].as_f64().unwrap())
+    };
+    let (a, b) = (f(a), f(b));
+    let ix = (a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0]);
+    let iy = (a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1]);
+    if ix <= 0.0 || iy <= 0.0 {
+        return 0.0;
+    }
+    let inter = ix * iy;
+    inter / (a[2] * a[3] + b[2] * b[3] - inter)
+}
+
+#[test]
+fn stride_and_time_range_select_frames_by_decoder_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    // 12 fps: 1.0 s .. 2.0 s holds frames 12..=24; every 4th of those.
+    let o = run(&[
+        "guide",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--start",
+        "1.0",
+        "--end",
+        "2.0",
+        "--stride",
+        "4",
+        "--png-every",
+        "0",
+        "-q",
+        "--video-out",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let lines = read_jsonl(&out.join("guidance.jsonl"));
+    let frames: Vec<u64> = lines.iter().map(|v| v["frame"].as_u64().unwrap()).collect();
+    assert_eq!(frames, vec![12, 16, 20, 24]);
+    for v in &lines {
+        let pts = v["pts_ms"].as_f64().unwrap();
+        let expected = v["frame"].as_f64().unwrap() * 1000.0 / 12.0;
+        assert!((pts - expected).abs() < 1.0, "pts {pts} vs {expected}");
+    }
+    assert!(std::fs::read_dir(out.join("frames"))
+        .unwrap()
+        .next()
+        .is_none());
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["complete"], true, "{summary}");
+    assert_eq!(summary["outputs"]["video"], "annotated.mp4");
+    assert!(std::fs::metadata(out.join("annotated.mp4")).unwrap().len() > 1000);
+}
+
+#[test]
+fn rerun_replaces_the_old_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(
+        out.join("summary.json"),
+        b"{\"complete\": true, \"stale\": true}",
+    )
+    .unwrap();
+    let o = run(&[
+        "guide",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--end",
+        "0.2",
+        "--png-every",
+        "0",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary.get("stale").is_none());
+    assert_eq!(summary["frames_analysed"], 3);
+}
+
+#[test]
+fn bad_videos_fail_with_one_line_and_code_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    assert_fails(
+        &run(&["guide", d.join("missing.mp4").to_str().unwrap(), "--out", o]),
+        3,
+        "cannot read",
+    );
+    let empty = d.join("empty.mp4");
+    std::fs::write(&empty, b"").unwrap();
+    assert_fails(
+        &run(&["guide", empty.to_str().unwrap(), "--out", o]),
+        3,
+        "empty",
+    );
+    let text = d.join("notes.mp4");
+    std::fs::write(&text, "not a video at all\n".repeat(100)).unwrap();
+    assert_fails(
+        &run(&["guide", text.to_str().unwrap(), "--out", o]),
+        3,
+        "video",
+    );
+    // Cut at half: the index (moov) of an OpenCV-written mp4 is at the end.
+    let bytes = std::fs::read(fixture("module_sweep.mp4")).unwrap();
+    let cut = d.join("cut.mp4");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    assert_fails(
+        &run(&["guide", cut.to_str().unwrap(), "--out", o]),
+        3,
+        "video",
+    );
+    assert_fails(
+        &run(&["guide", d.to_str().unwrap(), "--out", o]),
+        3,
+        "directory",
+    );
+    // Nothing that looks like a finished run was left.
+    assert!(!out.join("summary.json").exists());
+}
+
+#[test]
+fn unwritable_outputs_fail_with_code_4() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let video = fixture("module_sweep.mp4");
+    assert_fails(
+        &run(&[
+            "guide",
+            video.to_str().unwrap(),
+            "--out",
+            file.to_str().unwrap(),
+        ]),
+        4,
+        "not a directory",
+    );
+    assert_fails(
+        &run(&[
+            "guide",
+            video.to_str().unwrap(),
+            "--out",
+            "/proc/rovvision-out",
+        ]),
+        4,
+        "cannot create",
+    );
+}
+
+#[test]
+fn invalid_guide_options_fail_with_code_2() {
+    let video = fixture("module_sweep.mp4");
+    let v = video.to_str().unwrap();
+    for args in [
+        vec!["guide", v, "--stride", "0"],
+        vec!["guide", v, "--stride", "-1"],
+        vec!["guide", v, "--start", "-3"],
+        vec!["guide", v, "--start", "2", "--end", "1"],
+        vec!["guide", v, "--hfov-deg", "200"],
+    ] {
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+}
+
+#[test]
+fn help_explains_the_options() {
+    let o = run(&["guide", "--help"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for flag in [
+        "--out",
+        "--stride",
+        "--start",
+        "--end",
+        "--hfov-deg",
+        "--tilt-deg",
+        "--yaw-tolerance-deg",
+        "--canny-low",
+        "--hough-votes",
+        "--label-blur-px",
+    ] {
+        assert!(text.contains(flag), "{flag} missing from --help");
+    }
+    let top = run(&["--help"]);
+    assert!(String::from_utf8_lossy(&top.stdout).contains("Exit codes"));
+}
