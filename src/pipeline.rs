@@ -139,8 +139,11 @@ impl Pipeline {
             })
             .collect();
 
-        let rotation = reference_line(&lines, p.reference_min_length * w as f64)
-            .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
+        let rotation = reference_line(
+            &lines,
+            p.refine_lines.then_some(p.reference_min_length * w as f64),
+        )
+        .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
         let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
         let vanishing_point = least_squares_intersection(
             lines

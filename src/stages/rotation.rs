@@ -66,13 +66,14 @@ pub struct Maneuver {
 }
 
 /// The top-surface edge (class 1-3) closest to the image horizontal; ties
-/// go to the better-supported line. Refined segments shorter than
-/// `min_length` px are not candidates (unrefined lines have no extent).
-pub fn reference_line(lines: &[ClassifiedLine], min_length: f64) -> Option<ClassifiedLine> {
+/// go to the better-supported line. With `min_length` (refined lines),
+/// only lines whose supporting edge run is at least that long (px) are
+/// candidates; `None` (unrefined Hough lines, no extent known) takes all.
+pub fn reference_line(lines: &[ClassifiedLine], min_length: Option<f64>) -> Option<ClassifiedLine> {
     lines
         .iter()
         .filter(|l| l.class.is_horizontal())
-        .filter(|l| l.segment.support == 0 || l.segment.length() >= min_length)
+        .filter(|l| min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m))
         .min_by(|a, b| {
             let ka = a.line().image_angle_deg().abs();
             let kb = b.line().image_angle_deg().abs();
@@ -141,12 +142,19 @@ mod tests {
         let steep = classified(Point::new(0.0, 400.0), Point::new(640.0, 200.0));
         let flat = classified(Point::new(101.0, 132.0), Point::new(869.0, 69.0));
         let vertical = classified(Point::new(300.0, 0.0), Point::new(310.0, 700.0));
-        let r = reference_line(&[steep, vertical, flat], 100.0).unwrap();
+        let r = reference_line(&[steep, vertical, flat], Some(100.0)).unwrap();
         assert_eq!(r, flat);
-        assert!(reference_line(&[vertical], 100.0).is_none());
+        assert!(reference_line(&[vertical], Some(100.0)).is_none());
         // Too short to be a module edge: the steeper long line wins.
         let stub = classified(Point::new(500.0, 300.0), Point::new(560.0, 300.0));
-        assert_eq!(reference_line(&[steep, stub], 100.0).unwrap(), steep);
+        assert_eq!(reference_line(&[steep, stub], Some(100.0)).unwrap(), steep);
+        assert_eq!(reference_line(&[steep, stub], None).unwrap(), stub);
+        let mut unsupported = flat;
+        unsupported.segment.support = 0;
+        assert_eq!(
+            reference_line(&[steep, unsupported], Some(100.0)).unwrap(),
+            steep
+        );
     }
 
     #[test]

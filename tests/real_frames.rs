@@ -1,0 +1,127 @@
+//! The pipeline on real camera frames from ../shared/data: no failure, no
+//! non-finite output, no guidance invented from noise, and near-vertical
+//! lines found on the TRANSDEC gate posts.
+
+mod common;
+
+use common::shared_data;
+use opencv::imgcodecs;
+use rovvision::params::Params;
+use rovvision::pipeline::Pipeline;
+use rovvision::report::GuidanceLine;
+use serde_json::Value;
+
+fn load(path: &std::path::Path) -> opencv::core::Mat {
+    imgcodecs::imread(path.to_str().unwrap(), imgcodecs::IMREAD_COLOR).unwrap()
+}
+
+fn assert_all_finite(v: &Value, path: &str) {
+    match v {
+        Value::Number(n) => assert!(n.as_f64().unwrap().is_finite(), "{path}"),
+        Value::Array(a) => a.iter().for_each(|x| assert_all_finite(x, path)),
+        Value::Object(o) => o.values().for_each(|x| assert_all_finite(x, path)),
+        _ => {}
+    }
+}
+
+#[test]
+fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
+    let dir = shared_data("transdec-dev");
+    let ann: Vec<Value> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("annotations.json")).unwrap())
+            .unwrap();
+    let pipeline = Pipeline::new(Params::default());
+    let (mut posts, mut posts_hit, mut guided) = (0, 0, 0);
+    for entry in &ann {
+        let name = entry["image"].as_str().unwrap();
+        let img = load(&dir.join(name));
+        let a = pipeline
+            .analyze(&img)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let v = serde_json::to_value(GuidanceLine::new(0, 0.0, &a)).unwrap();
+        assert_all_finite(&v, name);
+        common::assert_guidance_shape(&v);
+        if a.rotation.is_some() {
+            guided += 1;
+        }
+        for obj in entry["objects"].as_array().unwrap() {
+            if obj["name"] != "qual_gate" {
+                continue;
+            }
+            let b: Vec<f64> = obj["bbox"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            if b[3] < 60.0 {
+                continue;
+            }
+            posts += 1;
+            let y = b[1] + b[3] / 2.0;
+            let hit = a.lines.iter().filter(|l| l.class.is_vertical()).any(|l| {
+                let (c, s) = l.line().normal();
+                let x = (l.line().rho - y * s) / c;
+                x >= b[0] - 4.0 && x <= b[0] + b[2] + 4.0
+            });
+            if hit {
+                posts_hit += 1;
+            }
+        }
+    }
+    let hit_rate = posts_hit as f64 / posts as f64;
+    let guided_rate = guided as f64 / ann.len() as f64;
+    eprintln!("transdec-dev: {} frames, gate posts with a near-vertical line: {posts_hit}/{posts} ({:.1}%), frames with a reference edge: {guided} ({:.1}%)", ann.len(), 100.0 * hit_rate, 100.0 * guided_rate);
+    assert!(posts > 50);
+    assert!(hit_rate >= 0.5, "post hit rate {hit_rate}");
+}
+
+#[test]
+fn york_urban_photographs_analyse_cleanly() {
+    let dir = shared_data("yud-train");
+    let gt: Vec<Value> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("gt.json")).unwrap()).unwrap();
+    let mut params = Params::default();
+    params.camera.hfov_deg = 50.7;
+    let pipeline = Pipeline::new(params);
+    let mut errors = Vec::new();
+    for entry in &gt {
+        let name = entry["image"].as_str().unwrap();
+        let a = pipeline.analyze(&load(&dir.join(name))).unwrap();
+        let v = serde_json::to_value(GuidanceLine::new(0, 0.0, &a)).unwrap();
+        assert_all_finite(&v, name);
+        if let Some(vp) = a.vanishing_point {
+            let (f, cx, cy) = (
+                entry["f"].as_f64().unwrap(),
+                entry["cx"].as_f64().unwrap(),
+                entry["cy"].as_f64().unwrap(),
+            );
+            let z = entry["zenith"].as_u64().unwrap_or(1) as usize;
+            let t: Vec<f64> = entry["vps"][z]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            let d = [vp.x - cx, vp.y - cy, f];
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let tn = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+            let cos = ((d[0] * t[0] + d[1] * t[1] + d[2] * t[2]) / (n * tn))
+                .abs()
+                .min(1.0);
+            errors.push(cos.acos().to_degrees());
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
+    eprintln!(
+        "yud-train: vertical VP found in {}/{} images, median angular error {median:.2} deg",
+        errors.len(),
+        gt.len()
+    );
+    assert!(
+        errors.len() >= gt.len() / 2,
+        "VP found in only {} images",
+        errors.len()
+    );
+}
