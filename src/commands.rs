@@ -10,7 +10,7 @@ use rovvision::annotate;
 use rovvision::error::{exit, input_error, usage_error};
 use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
-use rovvision::pipeline::Pipeline;
+use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
@@ -98,6 +98,8 @@ struct Summary<'a> {
     suggestions: BTreeMap<&'static str, u64>,
     wall_s: f64,
     fps: f64,
+    /// Mean wall milliseconds per analysed frame, by stage.
+    stage_ms: BTreeMap<&'static str, f64>,
     complete: bool,
     incomplete_reason: Option<String>,
     outputs: Outputs,
@@ -169,6 +171,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     let start_ms = args.start.map(|s| s * 1000.0);
     let end_ms = args.end.map(|s| s * 1000.0);
     let mut reached_end = false;
+    let mut stage_sum = [0.0f64; 7];
 
     while let Some(pos) = source.next_frame() {
         decoded += 1;
@@ -202,6 +205,9 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
                 continue;
             }
         };
+        for (acc, v) in stage_sum.iter_mut().zip(analysis.timings.values()) {
+            *acc += v;
+        }
         let line = GuidanceLine::new(pos.index, pos.pts_ms, &analysis);
         jsonl.write(&line)?;
         *counts.entry(analysis.suggestion.as_str()).or_default() += 1;
@@ -295,6 +301,16 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         } else {
             0.0
         },
+        stage_ms: StageTimings::NAMES
+            .iter()
+            .zip(stage_sum)
+            .map(|(n, v)| {
+                (
+                    *n,
+                    ((v * 1000.0 / analysed.max(1) as f64) * 100.0).round() / 100.0,
+                )
+            })
+            .collect(),
         complete,
         incomplete_reason: (!complete).then(|| reasons.join("; ")),
         outputs: Outputs {

@@ -19,6 +19,7 @@ use crate::stages::vanishing::least_squares_intersection;
 use anyhow::Result;
 use opencv::core::Mat;
 use opencv::prelude::*;
+use std::time::Instant;
 
 /// Everything the pipeline found in one frame.
 #[derive(Clone, Debug)]
@@ -36,6 +37,44 @@ pub struct FrameAnalysis {
     pub translation: Option<Translation>,
     pub labels: Vec<LabelBox>,
     pub suggestion: Suggestion,
+    /// Wall time of each stage group, for the benchmark figures.
+    pub timings: StageTimings,
+}
+
+/// Seconds spent per stage group on one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimings {
+    pub preprocess: f64,
+    pub line_mask: f64,
+    pub edges: f64,
+    pub hough: f64,
+    pub merge_refine_classify: f64,
+    pub guidance: f64,
+    pub labels: f64,
+}
+
+impl StageTimings {
+    pub const NAMES: [&'static str; 7] = [
+        "preprocess",
+        "line_mask",
+        "edges",
+        "hough",
+        "merge_refine_classify",
+        "guidance",
+        "labels",
+    ];
+
+    pub fn values(&self) -> [f64; 7] {
+        [
+            self.preprocess,
+            self.line_mask,
+            self.edges,
+            self.hough,
+            self.merge_refine_classify,
+            self.guidance,
+            self.labels,
+        ]
+    }
 }
 
 impl FrameAnalysis {
@@ -72,14 +111,25 @@ impl Pipeline {
             converted = to_bgr8(image)?;
             &converted
         };
+        let mut t = StageTimings::default();
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot = (now - clock).as_secs_f64();
+            clock = now;
+        };
         let pre = preprocess(bgr)?;
+        lap(&mut t.preprocess);
         let (w, h) = (pre.width, pre.height);
         let fp = p.for_frame(w, h);
         let camera = Camera::from_hfov(w, h, p.camera.hfov_deg, p.camera.tilt_deg);
 
         let line_mask = interference_mask(&pre, p, &fp)?;
+        lap(&mut t.line_mask);
         let edges = edge_map(&pre, &line_mask, p, &fp)?;
+        lap(&mut t.edges);
         let hough = hough_lines(&edges.edges, p, &fp)?;
+        lap(&mut t.hough);
         let merged = merge_duplicates(
             &hough,
             MergeTolerance {
@@ -139,6 +189,7 @@ impl Pipeline {
             })
             .collect();
 
+        lap(&mut t.merge_refine_classify);
         let rotation = reference_line(
             &lines,
             p.refine_lines.then_some(p.reference_min_length * w as f64),
@@ -160,8 +211,10 @@ impl Pipeline {
             )
         });
 
+        lap(&mut t.guidance);
         let label_mask = overlay_mask(&pre, p, &fp)?;
         let labels = detect_labels(&pre, &label_mask, p, &fp)?;
+        lap(&mut t.labels);
         let suggestion = suggest(rotation.as_ref(), translation.as_ref());
 
         Ok(FrameAnalysis {
@@ -176,6 +229,7 @@ impl Pipeline {
             translation,
             labels,
             suggestion,
+            timings: t,
         })
     }
 }

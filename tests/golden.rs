@@ -29,7 +29,11 @@ fn compare(key: &str, got: &Value, want: &Value, path: &str, errors: &mut Vec<St
         (Value::Number(g), Value::Number(w)) => {
             let (g, w) = (g.as_f64().unwrap(), w.as_f64().unwrap());
             // Vanishing points far outside the frame move more per pixel of line.
-            let tol = if key == "x" || key == "y" { tolerance(key).max(0.02 * w.abs()) } else { tolerance(key) };
+            let tol = if key == "x" || key == "y" {
+                tolerance(key).max(0.02 * w.abs())
+            } else {
+                tolerance(key)
+            };
             if (g - w).abs() > tol {
                 errors.push(format!("{path}: {g} vs {w} (tolerance {tol})"));
             }
@@ -67,7 +71,10 @@ fn compare_png(got: &Path, want: &Path) -> Result<(), String> {
     }
     let (mut sum, mut far) = (0u64, 0u64);
     for (a, b) in g.pixels().zip(w.pixels()) {
-        let d = (0..3).map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs()).max().unwrap();
+        let d = (0..3)
+            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs())
+            .max()
+            .unwrap();
         sum += d as u64;
         if d > 48 {
             far += 1;
@@ -76,7 +83,10 @@ fn compare_png(got: &Path, want: &Path) -> Result<(), String> {
     let n = (g.width() * g.height()) as f64;
     let (mean, far_frac) = (sum as f64 / n, far as f64 / n);
     if mean > 1.5 || far_frac > 0.005 {
-        return Err(format!("mean difference {mean:.3}, {:.3}% of pixels far off", 100.0 * far_frac));
+        return Err(format!(
+            "mean difference {mean:.3}, {:.3}% of pixels far off",
+            100.0 * far_frac
+        ));
     }
     Ok(())
 }
@@ -85,8 +95,17 @@ fn golden_frame(frame: u64, start: &str, end: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("g");
     let o = run(&[
-        "guide", fixture("module_sweep.mp4").to_str().unwrap(), "--out", out.to_str().unwrap(),
-        "--start", start, "--end", end, "--png-every", "1", "-q",
+        "guide",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--start",
+        start,
+        "--end",
+        end,
+        "--png-every",
+        "1",
+        "-q",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = std::fs::read_to_string(out.join("guidance.jsonl")).unwrap();
@@ -100,18 +119,31 @@ fn golden_frame(frame: u64, start: &str, end: &str) {
     let want_png = golden_dir.join(format!("frame_{frame:06}.png"));
     if std::env::var_os("ROVVISION_BLESS").is_some() {
         std::fs::create_dir_all(&golden_dir).unwrap();
-        std::fs::write(&want_json, serde_json::to_string_pretty(&got).unwrap() + "\n").unwrap();
+        std::fs::write(
+            &want_json,
+            serde_json::to_string_pretty(&got).unwrap() + "\n",
+        )
+        .unwrap();
         std::fs::copy(&png, &want_png).unwrap();
         return;
     }
     let want: Value = serde_json::from_str(&std::fs::read_to_string(&want_json).unwrap()).unwrap();
     let mut errors = Vec::new();
     compare("", &got, &want, "", &mut errors);
-    assert!(errors.is_empty(), "frame {frame} JSON differs from {}:\n{}", want_json.display(), errors.join("\n"));
+    assert!(
+        errors.is_empty(),
+        "frame {frame} JSON differs from {}:\n{}",
+        want_json.display(),
+        errors.join("\n")
+    );
     if let Err(e) = compare_png(&png, &want_png) {
         let keep = std::env::temp_dir().join(format!("rovvision-golden-frame_{frame:06}.png"));
         let _ = std::fs::copy(&png, &keep);
-        panic!("frame {frame} PNG differs from {}: {e} (new image kept at {})", want_png.display(), keep.display());
+        panic!(
+            "frame {frame} PNG differs from {}: {e} (new image kept at {})",
+            want_png.display(),
+            keep.display()
+        );
     }
 }
 
@@ -131,8 +163,20 @@ fn golden_sway_frame() {
 fn comparator_catches_a_moved_line() {
     let want: Value = serde_json::json!({"rotation": {"psi_deg": 2.0, "direction": "left"}, "labels": [{"bbox": [1, 2, 3, 4]}]});
     let mut errors = Vec::new();
-    compare("", &serde_json::json!({"rotation": {"psi_deg": 2.1, "direction": "left"}, "labels": [{"bbox": [2, 2, 3, 4]}]}), &want, "", &mut errors);
+    compare(
+        "",
+        &serde_json::json!({"rotation": {"psi_deg": 2.1, "direction": "left"}, "labels": [{"bbox": [2, 2, 3, 4]}]}),
+        &want,
+        "",
+        &mut errors,
+    );
     assert!(errors.is_empty(), "{errors:?}");
-    compare("", &serde_json::json!({"rotation": {"psi_deg": 3.0, "direction": "right"}, "labels": []}), &want, "", &mut errors);
+    compare(
+        "",
+        &serde_json::json!({"rotation": {"psi_deg": 3.0, "direction": "right"}, "labels": []}),
+        &want,
+        "",
+        &mut errors,
+    );
     assert_eq!(errors.len(), 3, "{errors:?}");
 }
