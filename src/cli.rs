@@ -128,13 +128,13 @@ pub struct AnalysisArgs {
     /// Interference mask threshold on (S-H)+(V-S).
     #[arg(long, default_value_t = 200.0, help_heading = "Lines")]
     pub mask_threshold: f64,
-    /// Interference mask dilation (square), px.
+    /// Interference mask dilation (square), px at 720 px frame height (scaled with the frame).
     #[arg(long, default_value_t = 80.0, help_heading = "Lines")]
     pub mask_dilate_px: f64,
-    /// Masked frame border, px.
+    /// Masked frame border, px at 720 px frame height.
     #[arg(long, default_value_t = 10.0, help_heading = "Lines")]
     pub border_px: f64,
-    /// Gaussian blur of V-S before Canny, px (made odd).
+    /// Gaussian blur of V-S before Canny, px at 720 px frame height (made odd).
     #[arg(long, default_value_t = 15.0, help_heading = "Lines")]
     pub blur_px: f64,
     /// Canny low threshold.
@@ -149,7 +149,7 @@ pub struct AnalysisArgs {
     /// Hough angle resolution, degrees.
     #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
     pub hough_theta_deg: f64,
-    /// Hough accumulator threshold (votes; scaled like a length).
+    /// Hough accumulator threshold, votes at 720 px frame height (scaled like a length).
     #[arg(long, default_value_t = 60.0, help_heading = "Lines")]
     pub hough_votes: f64,
     /// At most this many Hough lines (strongest first) are merged.
@@ -158,17 +158,17 @@ pub struct AnalysisArgs {
     /// Duplicate lines: largest normal-angle difference, radians.
     #[arg(long, default_value_t = 0.25, help_heading = "Lines")]
     pub merge_theta_rad: f64,
-    /// Duplicate lines: largest rho difference, px.
+    /// Duplicate lines: largest rho difference, px at 720 px frame height.
     #[arg(long, default_value_t = 40.0, help_heading = "Lines")]
     pub merge_rho_px: f64,
     /// Keep Hough's quantised lines instead of fitting them to their edge pixels (thesis behaviour).
     #[arg(long, help_heading = "Lines")]
     pub no_refine: bool,
 
-    /// Label stage: closing ("shadow model") kernel, px.
+    /// Label stage: closing ("shadow model") kernel, px at 720 px frame height.
     #[arg(long, default_value_t = 11.0, help_heading = "Labels")]
     pub label_close_px: f64,
-    /// Label stage: Gaussian blur before Otsu, px (made odd).
+    /// Label stage: Gaussian blur before Otsu, px at 720 px frame height (made odd).
     #[arg(long, default_value_t = 47.0, help_heading = "Labels")]
     pub label_blur_px: f64,
     /// Label stage: black-hat responses below this many grey levels are treated as sensor noise.
@@ -180,14 +180,16 @@ pub struct AnalysisArgs {
     /// Label stage: least fraction of ink pixels in a box.
     #[arg(long, default_value_t = 0.04, help_heading = "Labels")]
     pub label_min_ink: f64,
-    /// Label box area limits, fractions of the frame area.
+    /// Smallest label box, as a fraction of the frame area.
     #[arg(long, default_value_t = 0.001, help_heading = "Labels")]
     pub label_min_area: f64,
+    /// Largest label box, as a fraction of the frame area.
     #[arg(long, default_value_t = 0.12, help_heading = "Labels")]
     pub label_max_area: f64,
-    /// Label box aspect (width/height) limits.
+    /// Smallest label box aspect (width / height); text lines are wide.
     #[arg(long, default_value_t = 1.2, help_heading = "Labels")]
     pub label_min_aspect: f64,
+    /// Largest label box aspect (width / height).
     #[arg(long, default_value_t = 10.0, help_heading = "Labels")]
     pub label_max_aspect: f64,
     /// Overlay text is masked in bands this fraction of the height at the top and bottom.
