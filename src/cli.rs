@@ -30,6 +30,66 @@ pub enum Command {
     Guide(GuideArgs),
     /// Analyse one image: prints one guidance JSON object to stdout.
     Frame(FrameArgs),
+    /// Render seeded clips (H.264) or stills of a subsea module with exact ground truth.
+    Synth(SynthArgs),
+    /// Score guidance against ground truth: turn, yaw, hold, sway, labels, false structure.
+    Eval(EvalArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// A directory made by `synth`: analyse each <scenario>.mp4 there and score it against <scenario>.gt.jsonl.
+    #[arg(long, conflicts_with_all = ["truth", "guidance"])]
+    pub set: Option<PathBuf>,
+    /// Ground-truth JSONL (SPEC section 6); pairs with the --guidance of the same position.
+    #[arg(long)]
+    pub truth: Vec<PathBuf>,
+    /// guidance.jsonl of a `guide` run (or its output directory).
+    #[arg(long)]
+    pub guidance: Vec<PathBuf>,
+    /// Also write the metrics as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Analysis options for --set.
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// Output directory: <scenario>.mp4 (or <scenario>/frame_NNNNNN.png) and <scenario>.gt.jsonl.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Scenarios to render (repeatable): rotation_sweep, lateral_sweep, corner_orbit, random_walk, label_closeup, open_water, or all.
+    #[arg(long)]
+    pub scenario: Vec<String>,
+    /// Frames per scenario.
+    #[arg(long, default_value_t = 60)]
+    pub frames: usize,
+    /// Seed: the same seed gives the same scenes, bit for bit.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 1280)]
+    /// Frame width, px (even).
+    pub width: u32,
+    /// Frame height, px (even).
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Camera horizontal field of view, degrees.
+    #[arg(long, default_value_t = 60.0)]
+    pub hfov_deg: f64,
+    /// Camera tilt below the horizontal, degrees.
+    #[arg(long, default_value_t = 45.0)]
+    pub tilt_deg: f64,
+    /// Frame rate of the clips.
+    #[arg(long, default_value_t = 12.0)]
+    pub fps: f64,
+    /// Write PNG stills instead of H.264 clips.
+    #[arg(long)]
+    pub stills: bool,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -143,6 +203,9 @@ pub struct AnalysisArgs {
     /// Canny high threshold.
     #[arg(long, default_value_t = 40.0, help_heading = "Lines")]
     pub canny_high: f64,
+    /// Edges from V-S only, as the thesis (default: also from the grey image, for colour-cast water).
+    #[arg(long, help_heading = "Lines")]
+    pub no_grey_edges: bool,
     /// Hough distance resolution, px.
     #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
     pub hough_rho_px: f64,
@@ -212,6 +275,7 @@ impl AnalysisArgs {
             blur_px: self.blur_px,
             canny_low: self.canny_low,
             canny_high: self.canny_high,
+            grey_edges: !self.no_grey_edges,
             hough_rho_px: self.hough_rho_px,
             hough_theta_deg: self.hough_theta_deg,
             hough_votes: self.hough_votes,

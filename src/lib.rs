@@ -8,6 +8,7 @@
 
 pub mod annotate;
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod output;
 pub mod params;
@@ -15,4 +16,5 @@ pub mod pipeline;
 pub mod report;
 pub mod scene;
 pub mod stages;
+pub mod synth;
 pub mod video;

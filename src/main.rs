@@ -17,6 +17,8 @@ fn main() {
     let result = match &cli.command {
         Command::Guide(args) => commands::guide(args),
         Command::Frame(args) => commands::frame(args),
+        Command::Synth(args) => commands::synth::synth(args),
+        Command::Eval(args) => commands::eval::eval(args),
     };
     let code = match result {
         Ok(code) => code,

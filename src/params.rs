@@ -41,6 +41,8 @@ pub struct Params {
     pub blur_px: f64,
     pub canny_low: f64,
     pub canny_high: f64,
+    /// Also take Canny edges of the blurred grey image (not only V - S).
+    pub grey_edges: bool,
     pub hough_rho_px: f64,
     pub hough_theta_deg: f64,
     /// Hough accumulator threshold at the reference height.
@@ -94,6 +96,7 @@ impl Default for Params {
             blur_px: 15.0,
             canny_low: 3.0,
             canny_high: 40.0,
+            grey_edges: true,
             hough_rho_px: 1.0,
             hough_theta_deg: 1.0,
             hough_votes: 60.0,
@@ -211,6 +214,8 @@ impl Params {
             merge_rho: self.merge_rho_px * k,
             refine_tolerance: (2.0 * k).max(1.5),
             refine_gap: (25.0 * k).max(4.0),
+            mask_join: px(15.0),
+            mask_min_blob: (1600.0 * k * k).round().max(4.0) as i32,
             label_close: px(self.label_close_px),
             label_blur: odd(self.label_blur_px),
             overlay_dilate: px(25.0),
@@ -231,6 +236,10 @@ pub struct FrameParams {
     pub merge_rho: f64,
     pub refine_tolerance: f64,
     pub refine_gap: f64,
+    /// Interference mask: blobs are joined by this dilation, then those
+    /// smaller than `mask_min_blob` px are dropped (marine snow).
+    pub mask_join: i32,
+    pub mask_min_blob: i32,
     pub label_close: i32,
     pub label_blur: i32,
     pub overlay_dilate: i32,

@@ -163,14 +163,28 @@ impl Pipeline {
             .iter()
             .filter_map(|m| {
                 let segment = if p.refine_lines {
-                    refine(
+                    // Refine from the mean first (the thesis's line), and from
+                    // the strongest member when the mean lies between edges.
+                    let s = refine(
                         &m.line,
                         &edge_points,
                         &refine_cfg,
                         w as f64,
                         h as f64,
                         &observed,
-                    )
+                    );
+                    if s.support == 0 && m.members > 1 {
+                        refine(
+                            &m.seed,
+                            &edge_points,
+                            &refine_cfg,
+                            w as f64,
+                            h as f64,
+                            &observed,
+                        )
+                    } else {
+                        s
+                    }
                 } else {
                     let (a, b) = m.line.clip(w as f64, h as f64)?;
                     Segment {
@@ -193,6 +207,8 @@ impl Pipeline {
         let rotation = reference_line(
             &lines,
             p.refine_lines.then_some(p.reference_min_length * w as f64),
+            &camera,
+            3.0,
         )
         .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
         let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
@@ -232,4 +248,24 @@ impl Pipeline {
             timings: t,
         })
     }
+}
+
+/// Analyses every `stride`-th frame of a video into guidance lines: the
+/// core of `guide` without its files, for `eval --set`.
+pub fn analyse_video(
+    path: &std::path::Path,
+    pipeline: &Pipeline,
+    stride: u64,
+) -> Result<Vec<crate::report::GuidanceLine>> {
+    let mut source = crate::video::VideoSource::open(path)?;
+    let mut frame = Mat::default();
+    let mut out = Vec::new();
+    while let Some(pos) = source.next_frame() {
+        if pos.index % stride.max(1) != 0 || !source.retrieve(&mut frame)? {
+            continue;
+        }
+        let a = pipeline.analyze(&frame)?;
+        out.push(crate::report::GuidanceLine::new(pos.index, pos.pts_ms, &a));
+    }
+    Ok(out)
 }

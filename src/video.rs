@@ -163,18 +163,30 @@ impl VideoSource {
     }
 }
 
-/// Writes annotated frames to `<final>.partial.mp4`, renamed on `finish`,
-/// so an interrupted run never leaves a video that looks complete.
-pub struct AnnotatedVideo {
+/// Video codecs the writer offers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Codec {
+    /// MPEG-4 part 2: fast to encode (about 10 ms a 720p frame).
+    Mpeg4,
+    /// H.264 (libx264 through FFmpeg): what real dive recorders write.
+    H264,
+}
+
+/// Writes frames to `<final>.partial.mp4`, renamed on `finish`, so an
+/// interrupted run never leaves a video that looks complete.
+pub struct VideoOut {
     writer: VideoWriter,
     partial: PathBuf,
     target: PathBuf,
 }
 
-impl AnnotatedVideo {
-    pub fn create(target: &Path, fps: f64, width: u32, height: u32) -> Result<Self> {
+impl VideoOut {
+    pub fn create(target: &Path, fps: f64, width: u32, height: u32, codec: Codec) -> Result<Self> {
         let partial = target.with_extension("partial.mp4");
-        let fourcc = VideoWriter::fourcc('m', 'p', '4', 'v')?;
+        let fourcc = match codec {
+            Codec::Mpeg4 => VideoWriter::fourcc('m', 'p', '4', 'v')?,
+            Codec::H264 => VideoWriter::fourcc('a', 'v', 'c', '1')?,
+        };
         let fps = if fps > 0.0 { fps } else { 25.0 };
         let writer = VideoWriter::new(
             partial.as_os_str(),
@@ -196,7 +208,7 @@ impl AnnotatedVideo {
                 partial.display()
             )));
         }
-        Ok(AnnotatedVideo {
+        Ok(VideoOut {
             writer,
             partial,
             target: target.to_path_buf(),

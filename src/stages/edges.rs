@@ -1,5 +1,6 @@
 //! Line-feature edges (thesis "Image enhancement and lines extraction"):
-//! V - S enhancement, Gaussian blur, Canny, then the interference mask.
+//! V - S enhancement, Gaussian blur, Canny, then the interference mask;
+//! optionally (default) also the Canny edges of the blurred grey image.
 
 use super::preprocess::Preprocessed;
 use crate::geometry::Point;
@@ -25,6 +26,18 @@ pub fn edge_map(
     imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(fp.blur, fp.blur), 0.0)?;
     let mut canny = Mat::default();
     imgproc::canny_def(&blurred, &mut canny, params.canny_low, params.canny_high)?;
+    if params.grey_edges {
+        // Departure: V - S only shows grey structure against saturated water;
+        // under a strong colour cast the module is saturated too and only
+        // its brightness steps remain.
+        let mut grey = Mat::default();
+        imgproc::gaussian_blur_def(&pre.gray, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
+        let mut grey_edges = Mat::default();
+        imgproc::canny_def(&grey, &mut grey_edges, params.canny_low, params.canny_high)?;
+        let mut both = Mat::default();
+        core::bitwise_or_def(&canny, &grey_edges, &mut both)?;
+        canny = both;
+    }
     let mut edges = Mat::default();
     core::bitwise_and_def(&canny, keep_mask, &mut edges)?;
     Ok(EdgeMap { edges })

@@ -1,7 +1,7 @@
 //! Interference mask for line extraction (thesis "Removal of interfere
 //! information"): yellow (S - H) plus white (V - S), thresholded, dilated,
-//! with the frame border, inverted so 255 means "keep". Departure: isolated
-//! pixels above the threshold are dropped before dilating.
+//! with the frame border, inverted so 255 means "keep". Departures: isolated
+//! pixels and small blobs (marine snow) are dropped before dilating.
 
 use super::preprocess::Preprocessed;
 use crate::params::{FrameParams, Params};
@@ -52,6 +52,57 @@ pub fn drop_isolated_pixels(binary: &Mat) -> Result<Mat> {
     Ok(out)
 }
 
+/// Keeps only blobs that, joined by a `join`-px dilation, cover at least
+/// `min_area` px: words of overlay text and label plates, not specks of
+/// marine snow, each of which would otherwise blank a whole dilation square.
+/// Returns the joined (dilated by `join`) mask of the kept blobs.
+pub fn keep_large_blobs(binary: &Mat, join: i32, min_area: i32) -> Result<Mat> {
+    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(join, join))?;
+    let mut joined = Mat::default();
+    imgproc::dilate(
+        &binary,
+        &mut joined,
+        &kernel,
+        Point::new(-1, -1),
+        1,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
+    let n = imgproc::connected_components_with_stats(
+        &joined,
+        &mut labels,
+        &mut stats,
+        &mut centroids,
+        8,
+        core::CV_32S,
+    )?;
+    let keep: Vec<bool> = (0..n)
+        .map(|i| {
+            i > 0
+                && stats
+                    .at_2d::<i32>(i, imgproc::CC_STAT_AREA)
+                    .map_or(false, |a| *a >= min_area)
+        })
+        .collect();
+    let mut out = Mat::new_rows_cols_with_default(
+        joined.rows(),
+        joined.cols(),
+        core::CV_8UC1,
+        Scalar::all(0.0),
+    )?;
+    for y in 0..joined.rows() {
+        let lab = labels.at_row::<i32>(y)?;
+        let row = out.at_row_mut::<u8>(y)?;
+        for (o, l) in row.iter_mut().zip(lab) {
+            if keep[*l as usize] {
+                *o = 255;
+            }
+        }
+    }
+    Ok(out)
+}
+
 pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
     let mut yellow = Mat::default();
     core::subtract_def(&pre.s, &pre.h, &mut yellow)?;
@@ -68,13 +119,14 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
         imgproc::THRESH_BINARY,
     )?;
     let labels = drop_isolated_pixels(&raw)?;
-    let kernel = imgproc::get_structuring_element_def(
-        imgproc::MORPH_RECT,
-        Size::new(fp.mask_dilate, fp.mask_dilate),
-    )?;
+    let join = fp.mask_join.min(fp.mask_dilate);
+    let joined = keep_large_blobs(&labels, join, fp.mask_min_blob)?;
+    // Rectangular dilations add: join + rest - 1 = the thesis's square.
+    let rest = fp.mask_dilate - join + 1;
+    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(rest, rest))?;
     let mut mask = Mat::default();
     imgproc::dilate(
-        &labels,
+        &joined,
         &mut mask,
         &kernel,
         Point::new(-1, -1),
@@ -92,6 +144,37 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
 mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
+
+    #[test]
+    fn snow_specks_go_text_words_stay() {
+        let mut m =
+            Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        imgproc::circle(
+            &mut m,
+            Point::new(50, 50),
+            5,
+            Scalar::all(255.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        imgproc::put_text(
+            &mut m,
+            "DEPTH 12",
+            Point::new(100, 150),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            1.0,
+            Scalar::all(255.0),
+            2,
+            imgproc::LINE_8,
+            false,
+        )
+        .unwrap();
+        let kept = keep_large_blobs(&m, 15, 1600).unwrap();
+        assert_eq!(*kept.at_2d::<u8>(50, 50).unwrap(), 0, "speck dropped");
+        assert_eq!(*kept.at_2d::<u8>(140, 140).unwrap(), 255, "word kept");
+    }
 
     #[test]
     fn isolated_pixels_go_thin_strokes_stay() {
@@ -123,7 +206,7 @@ mod tests {
 
     #[test]
     fn white_text_and_border_are_masked_water_is_kept() {
-        // Blue-green water with a white blob at (100, 100).
+        // Blue-green water with a word-sized white blob around (100, 100).
         let mut img = Mat::new_rows_cols_with_default(
             360,
             640,
@@ -133,7 +216,7 @@ mod tests {
         .unwrap();
         imgproc::rectangle(
             &mut img,
-            Rect::new(95, 95, 10, 10),
+            Rect::new(80, 94, 40, 12),
             Scalar::all(250.0),
             -1,
             imgproc::LINE_8,

@@ -21,6 +21,10 @@ pub struct VotedLine {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MergedLine {
     pub line: Line,
+    /// The group's strongest member: a line that lies on one real edge,
+    /// where the mean of two close parallel edges (both sides of a beam)
+    /// may lie on neither.
+    pub seed: Line,
     pub votes: f64,
     pub members: usize,
 }
@@ -86,6 +90,7 @@ pub fn merge_duplicates(lines: &[VotedLine], tol: MergeTolerance) -> Vec<MergedL
         .into_iter()
         .map(|g| MergedLine {
             line: Line::new(g.sum_rho / g.weight, g.sum_theta / g.weight),
+            seed: g.seed,
             votes: g.weight,
             members: g.members,
         })

@@ -65,21 +65,41 @@ pub struct Maneuver {
     pub turn_deg: f64,
 }
 
-/// The top-surface edge (class 1-3) closest to the image horizontal; ties
-/// go to the better-supported line. With `min_length` (refined lines),
-/// only lines whose supporting edge run is at least that long (px) are
-/// candidates; `None` (unrefined Hough lines, no extent known) takes all.
-pub fn reference_line(lines: &[ClassifiedLine], min_length: Option<f64>) -> Option<ClassifiedLine> {
-    lines
+/// The reference edge. The thesis takes the top-surface edge (class 1-3)
+/// closest to the image horizontal; that choice fixes which side to square
+/// up to. Lines parallel to it in the world (same yaw through the camera
+/// model, within `family_tol_deg`) are the far edge, label plates, pipes on
+/// the face and the facing edge itself; the facing edge is the nearest, so
+/// it is the longest in the image: departure, that one is the reference.
+///
+/// With `min_length` (refined lines) only lines whose supporting edge run
+/// is at least that long (px) are candidates; `None` (unrefined Hough
+/// lines, no extent known) is the thesis rule alone.
+pub fn reference_line(
+    lines: &[ClassifiedLine],
+    min_length: Option<f64>,
+    camera: &Camera,
+    family_tol_deg: f64,
+) -> Option<ClassifiedLine> {
+    let candidates: Vec<&ClassifiedLine> = lines
         .iter()
         .filter(|l| l.class.is_horizontal())
         .filter(|l| min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m))
-        .min_by(|a, b| {
-            let ka = a.line().image_angle_deg().abs();
-            let kb = b.line().image_angle_deg().abs();
-            ka.total_cmp(&kb).then(b.votes.total_cmp(&a.votes))
-        })
-        .copied()
+        .collect();
+    let most_horizontal = candidates.iter().min_by(|a, b| {
+        let ka = a.line().image_angle_deg().abs();
+        let kb = b.line().image_angle_deg().abs();
+        ka.total_cmp(&kb).then(b.votes.total_cmp(&a.votes))
+    })?;
+    if min_length.is_none() {
+        return Some(**most_horizontal);
+    }
+    let psi = camera.psi_deg(most_horizontal.line());
+    candidates
+        .iter()
+        .filter(|l| (camera.psi_deg(l.line()) - psi).abs() <= family_tol_deg)
+        .max_by(|a, b| a.segment.length().total_cmp(&b.segment.length()))
+        .map(|l| **l)
 }
 
 pub fn estimate_rotation(
@@ -139,21 +159,47 @@ mod tests {
 
     #[test]
     fn reference_is_the_most_horizontal_top_edge() {
+        let cam = camera();
         let steep = classified(Point::new(0.0, 400.0), Point::new(640.0, 200.0));
         let flat = classified(Point::new(101.0, 132.0), Point::new(869.0, 69.0));
         let vertical = classified(Point::new(300.0, 0.0), Point::new(310.0, 700.0));
-        let r = reference_line(&[steep, vertical, flat], Some(100.0)).unwrap();
+        let r = reference_line(&[steep, vertical, flat], Some(100.0), &cam, 3.0).unwrap();
         assert_eq!(r, flat);
-        assert!(reference_line(&[vertical], Some(100.0)).is_none());
+        assert!(reference_line(&[vertical], Some(100.0), &cam, 3.0).is_none());
         // Too short to be a module edge: the steeper long line wins.
         let stub = classified(Point::new(500.0, 300.0), Point::new(560.0, 300.0));
-        assert_eq!(reference_line(&[steep, stub], Some(100.0)).unwrap(), steep);
-        assert_eq!(reference_line(&[steep, stub], None).unwrap(), stub);
+        assert_eq!(
+            reference_line(&[steep, stub], Some(100.0), &cam, 3.0).unwrap(),
+            steep
+        );
+        assert_eq!(
+            reference_line(&[steep, stub], None, &cam, 3.0).unwrap(),
+            stub
+        );
         let mut unsupported = flat;
         unsupported.segment.support = 0;
         assert_eq!(
-            reference_line(&[steep, unsupported], Some(100.0)).unwrap(),
+            reference_line(&[steep, unsupported], Some(100.0), &cam, 3.0).unwrap(),
             steep
+        );
+    }
+
+    #[test]
+    fn facing_edge_is_the_longest_of_the_parallel_family() {
+        // Square on (psi 0): the far edge is short and high, a label edge
+        // shorter, the facing edge long and low; all level in the image.
+        let cam = camera();
+        let far = classified(Point::new(500.0, 40.0), Point::new(780.0, 40.0));
+        let label = classified(Point::new(560.0, 200.0), Point::new(700.0, 200.0));
+        let near = classified(Point::new(200.0, 500.0), Point::new(1080.0, 500.0));
+        let r = reference_line(&[far, label, near], Some(100.0), &cam, 3.0).unwrap();
+        assert_eq!(r, near);
+        // Thesis rule without extents: simply the most horizontal.
+        assert_eq!(
+            reference_line(&[far, label, near], None, &cam, 3.0)
+                .unwrap()
+                .class,
+            far.class
         );
     }
 

@@ -1,5 +1,8 @@
 //! The subcommands: options in, files and exit codes out.
 
+pub mod eval;
+pub mod synth;
+
 use crate::cli::{FrameArgs, GuideArgs};
 use anyhow::{Context, Result};
 use opencv::core::{Mat, Size};
@@ -14,7 +17,7 @@ use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
-use rovvision::video::{AnnotatedVideo, VideoInfo, VideoSource};
+use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
@@ -148,11 +151,12 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         } else {
             25.0
         };
-        Some(AnnotatedVideo::create(
+        Some(VideoOut::create(
             &out.path("annotated.mp4"),
             fps,
             info.width,
             info.height,
+            Codec::Mpeg4,
         )?)
     } else {
         None

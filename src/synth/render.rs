@@ -1,0 +1,689 @@
+//! A small ray caster for subsea-module scenes with known pose.
+//!
+//! Module frame: `a` along the facing side (to the right when square on),
+//! `b` into the module, `c` up from the top surface; the module spans
+//! a in [-W/2, W/2], b in [0, D], c in [-H, 0] and stands on the seabed.
+//! Vehicle frame: (right, forward, up), camera at its origin, as in
+//! `geometry::Camera`.
+
+use super::noise::{fbm, value_noise, Rng};
+use crate::geometry::{Camera, Point};
+use anyhow::Result;
+use opencv::core::{self, Mat, Point as CvPoint, Scalar, Size, Vec3b};
+use opencv::imgproc;
+use opencv::prelude::*;
+use serde::Serialize;
+
+pub type Rgb = [f64; 3]; // stored B, G, R like OpenCV, albedo in 0..1
+
+/// A text plate lying on the top surface.
+#[derive(Clone)]
+pub struct LabelPlate {
+    pub a0: f64,
+    pub a1: f64,
+    pub b0: f64,
+    pub b1: f64,
+    /// BGR texture; row 0 is the plate's far edge (b1).
+    pub texture: Vec<[u8; 3]>,
+    pub tex_w: usize,
+    pub tex_h: usize,
+}
+
+impl LabelPlate {
+    pub fn new(a0: f64, a1: f64, b0: f64, b1: f64, text: &str, background: Rgb) -> Result<Self> {
+        let (tw, th) = (((a1 - a0) * 400.0) as i32, ((b1 - b0) * 400.0) as i32);
+        let bg = Scalar::new(
+            background[0] * 255.0,
+            background[1] * 255.0,
+            background[2] * 255.0,
+            0.0,
+        );
+        let mut m = Mat::new_rows_cols_with_default(th.max(8), tw.max(8), core::CV_8UC3, bg)?;
+        let font = imgproc::FONT_HERSHEY_SIMPLEX;
+        let mut base = 0;
+        let probe = imgproc::get_text_size(text, font, 1.0, 2, &mut base)?;
+        let scale =
+            (0.8 * tw as f64 / probe.width as f64).min(0.62 * th as f64 / probe.height as f64);
+        let thick = ((scale * 2.6).round() as i32).max(1);
+        let size = imgproc::get_text_size(text, font, scale, thick, &mut base)?;
+        let org = CvPoint::new((tw - size.width) / 2, (th + size.height) / 2);
+        imgproc::put_text(
+            &mut m,
+            text,
+            org,
+            font,
+            scale,
+            Scalar::all(18.0),
+            thick,
+            imgproc::LINE_AA,
+            false,
+        )?;
+        let mut texture = Vec::with_capacity((tw * th) as usize);
+        for y in 0..m.rows() {
+            for px in m.at_row::<Vec3b>(y)? {
+                texture.push([px[0], px[1], px[2]]);
+            }
+        }
+        Ok(LabelPlate {
+            a0,
+            a1,
+            b0,
+            b1,
+            tex_w: m.cols() as usize,
+            tex_h: m.rows() as usize,
+            texture,
+        })
+    }
+
+    fn sample(&self, a: f64, b: f64) -> Option<Rgb> {
+        if a < self.a0 || a > self.a1 || b < self.b0 || b > self.b1 {
+            return None;
+        }
+        let u = ((a - self.a0) / (self.a1 - self.a0) * (self.tex_w - 1) as f64) as usize;
+        let v = ((self.b1 - b) / (self.b1 - self.b0) * (self.tex_h - 1) as f64) as usize;
+        let p = self.texture[v.min(self.tex_h - 1) * self.tex_w + u.min(self.tex_w - 1)];
+        Some([
+            p[0] as f64 / 255.0,
+            p[1] as f64 / 255.0,
+            p[2] as f64 / 255.0,
+        ])
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Face {
+    Front,
+    Back,
+    Left,
+    Right,
+}
+
+/// A dark rectangle (pipe, bracket, panel) on a side face, in face
+/// coordinates: `u` horizontal along the face, `v` = c (height, <= 0).
+#[derive(Clone, Copy, Debug)]
+pub struct Clutter {
+    pub face: Face,
+    pub u0: f64,
+    pub u1: f64,
+    pub v0: f64,
+    pub v1: f64,
+    pub colour: Rgb,
+}
+
+#[derive(Clone)]
+pub struct Module {
+    /// Along the facing side, depth, height (m).
+    pub size: [f64; 3],
+    pub beam_width: f64,
+    pub beam_colour: Rgb,
+    pub plate_colour: Rgb,
+    pub face_colour: Rgb,
+    pub valves: Vec<(f64, f64, f64)>,
+    pub labels: Vec<LabelPlate>,
+    pub clutter: Vec<Clutter>,
+    /// 0..1: how much of the top plate is under sediment.
+    pub sediment: f64,
+    pub seed: u64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Environment {
+    pub seabed_colour: Rgb,
+    /// Per-channel attenuation, 1/m (B, G, R).
+    pub attenuation: Rgb,
+    /// Colour that scattered light tends to with range (B, G, R, 0..1).
+    pub backscatter: Rgb,
+    pub light_power: f64,
+    pub cone_deg: f64,
+    pub ambient: f64,
+    pub exposure: f64,
+    pub snow: usize,
+    pub noise_sigma: f64,
+    pub blur_sigma: f64,
+    pub overlay: Option<[String; 2]>,
+    /// Straight debris on the seabed (pipes, cables): lines that are not the module.
+    pub debris: Vec<(f64, f64, f64, f64, f64)>,
+    pub seed: u64,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Pose {
+    /// Heading minus the heading square to the module's front side, deg.
+    pub psi_deg: f64,
+    /// The front top edge's midpoint along the starboard axis, m.
+    pub lateral_m: f64,
+    /// The same midpoint's distance ahead, m.
+    pub standoff_m: f64,
+    /// Camera height above the top surface, m.
+    pub camera_height_m: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Truth {
+    pub psi_deg: f64,
+    pub lateral_m: f64,
+    pub structure_visible: bool,
+    pub labels: Vec<[i32; 4]>,
+    /// Which side the truth refers to: the camera-facing side most square to the view.
+    pub side: &'static str,
+    pub hfov_deg: f64,
+    pub tilt_deg: f64,
+    pub width: u32,
+    pub height: u32,
+    pub camera_height_m: f64,
+    pub standoff_m: f64,
+}
+
+struct Frame {
+    along: [f64; 2],
+    into: [f64; 2],
+    cam: [f64; 3],
+    psi: f64,
+}
+
+impl Frame {
+    fn new(pose: &Pose) -> Self {
+        let psi = pose.psi_deg.to_radians();
+        let along = [psi.cos(), psi.sin()];
+        let into = [-psi.sin(), psi.cos()];
+        let m0 = [pose.lateral_m, pose.standoff_m];
+        let cam = [
+            -(m0[0] * along[0] + m0[1] * along[1]),
+            -(m0[0] * into[0] + m0[1] * into[1]),
+            pose.camera_height_m,
+        ];
+        Frame {
+            along,
+            into,
+            cam,
+            psi,
+        }
+    }
+
+    fn dir_to_module(&self, d: [f64; 3]) -> [f64; 3] {
+        [
+            d[0] * self.along[0] + d[1] * self.along[1],
+            d[0] * self.into[0] + d[1] * self.into[1],
+            d[2],
+        ]
+    }
+
+    /// Module point to the vehicle frame.
+    fn to_vehicle(&self, p: [f64; 3]) -> [f64; 3] {
+        let rel = [p[0] - self.cam[0], p[1] - self.cam[1]];
+        // Inverse of dir_to_module (rotation by -psi).
+        [
+            rel[0] * self.along[0] + rel[1] * self.into[0],
+            rel[0] * self.along[1] + rel[1] * self.into[1],
+            p[2] - self.cam[2],
+        ]
+    }
+}
+
+enum Hit {
+    Module {
+        t: f64,
+        normal: [f64; 3],
+        p: [f64; 3],
+    },
+    Seabed {
+        t: f64,
+        p: [f64; 3],
+    },
+    Water,
+}
+
+fn intersect(origin: [f64; 3], d: [f64; 3], module: Option<&Module>, seabed_c: f64) -> Hit {
+    let mut best = Hit::Water;
+    let mut best_t = f64::INFINITY;
+    if d[2] < -1e-9 {
+        let t = (seabed_c - origin[2]) / d[2];
+        if t > 0.0 {
+            best_t = t;
+            best = Hit::Seabed {
+                t,
+                p: [origin[0] + t * d[0], origin[1] + t * d[1], seabed_c],
+            };
+        }
+    }
+    if let Some(m) = module {
+        let [w, dd, h] = m.size;
+        let lo = [-w / 2.0, 0.0, -h];
+        let hi = [w / 2.0, dd, 0.0];
+        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+        let mut axis = usize::MAX;
+        let mut sign = 0.0;
+        for k in 0..3 {
+            if d[k].abs() < 1e-12 {
+                if origin[k] < lo[k] || origin[k] > hi[k] {
+                    return best;
+                }
+                continue;
+            }
+            let (mut a, mut b) = ((lo[k] - origin[k]) / d[k], (hi[k] - origin[k]) / d[k]);
+            let mut s = -1.0;
+            if a > b {
+                std::mem::swap(&mut a, &mut b);
+                s = 1.0;
+            }
+            if a > t0 {
+                t0 = a;
+                axis = k;
+                sign = s;
+            }
+            t1 = t1.min(b);
+            if t0 > t1 {
+                return best;
+            }
+        }
+        if axis != usize::MAX && t0 > 0.0 && t0 < best_t {
+            let mut normal = [0.0; 3];
+            normal[axis] = sign;
+            let p = [
+                origin[0] + t0 * d[0],
+                origin[1] + t0 * d[1],
+                origin[2] + t0 * d[2],
+            ];
+            best = Hit::Module { t: t0, normal, p };
+        }
+    }
+    best
+}
+
+fn mix(a: Rgb, b: Rgb, t: f64) -> Rgb {
+    [
+        a[0] + (b[0] - a[0]) * t,
+        a[1] + (b[1] - a[1]) * t,
+        a[2] + (b[2] - a[2]) * t,
+    ]
+}
+
+fn scale(a: Rgb, k: f64) -> Rgb {
+    [a[0] * k, a[1] * k, a[2] * k]
+}
+
+fn module_albedo(m: &Module, p: [f64; 3], normal: [f64; 3]) -> Rgb {
+    let [w, d, _h] = m.size;
+    let (a, b, c) = (p[0], p[1], p[2]);
+    if normal[2] > 0.5 {
+        for plate in &m.labels {
+            if let Some(col) = plate.sample(a, b) {
+                return col;
+            }
+        }
+        let bw = m.beam_width;
+        if a < -w / 2.0 + bw || a > w / 2.0 - bw || b < bw || b > d - bw {
+            let wear = 0.85 + 0.15 * value_noise(a * 6.0, b * 6.0, m.seed ^ 11);
+            return scale(m.beam_colour, wear);
+        }
+        for &(va, vb, r) in &m.valves {
+            let dist = ((a - va).powi(2) + (b - vb).powi(2)).sqrt();
+            if dist < r {
+                return if dist > 0.75 * r {
+                    [0.25, 0.25, 0.25]
+                } else {
+                    [0.08, 0.08, 0.09]
+                };
+            }
+        }
+        let grain = 0.8 + 0.4 * fbm(a * 3.0, b * 3.0, m.seed ^ 5);
+        let plate = scale(m.plate_colour, grain);
+        let silt = fbm(a * 1.3 + 7.0, b * 1.3, m.seed ^ 7);
+        if m.sediment > 0.0 && silt < m.sediment {
+            let k = ((m.sediment - silt) * 6.0).min(1.0);
+            return mix(plate, [0.42, 0.55, 0.58], 0.8 * k);
+        }
+        return plate;
+    }
+    let (face, u) = if normal[1] < -0.5 {
+        (Face::Front, a)
+    } else if normal[1] > 0.5 {
+        (Face::Back, a)
+    } else if normal[0] < -0.5 {
+        (Face::Left, b)
+    } else {
+        (Face::Right, b)
+    };
+    for cl in &m.clutter {
+        if cl.face == face && u >= cl.u0 && u <= cl.u1 && c >= cl.v0 && c <= cl.v1 {
+            return cl.colour;
+        }
+    }
+    // A top rim just under the top edge, then the weathered face.
+    if c > -0.08 {
+        return scale(m.beam_colour, 0.9);
+    }
+    scale(
+        m.face_colour,
+        0.85 + 0.3 * fbm(u * 2.0, c * 2.0, m.seed ^ 3),
+    )
+}
+
+fn seabed_albedo(env: &Environment, p: [f64; 3]) -> Rgb {
+    for &(a0, b0, a1, b1, width) in &env.debris {
+        let (dx, dy) = (a1 - a0, b1 - b0);
+        let len2 = dx * dx + dy * dy;
+        let t = (((p[0] - a0) * dx + (p[1] - b0) * dy) / len2).clamp(0.0, 1.0);
+        let dist = ((p[0] - a0 - t * dx).powi(2) + (p[1] - b0 - t * dy).powi(2)).sqrt();
+        if dist < width {
+            return [0.2, 0.22, 0.24];
+        }
+    }
+    let n = fbm(p[0] * 0.8, p[1] * 0.8, env.seed ^ 21);
+    let fine = value_noise(p[0] * 9.0, p[1] * 9.0, env.seed ^ 23);
+    scale(env.seabed_colour, 0.6 + 0.5 * n + 0.15 * fine)
+}
+
+/// Renders one frame. `module = None` is open water.
+pub fn render(
+    camera: &Camera,
+    hfov_deg: f64,
+    tilt_deg: f64,
+    pose: &Pose,
+    module: Option<&Module>,
+    env: &Environment,
+) -> Result<(Mat, Truth)> {
+    let (w, h) = (camera.width as i32, camera.height as i32);
+    let fr = Frame::new(pose);
+    let seabed_c = -module.map_or(3.0, |m| m.size[2]);
+    let cone = env.cone_deg.to_radians();
+    // Optical axis in the vehicle frame, for the spotlight cone.
+    let axis = {
+        let r = camera.ray(Point::new(camera.cx, camera.cy));
+        let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+        [r[0] / n, r[1] / n, r[2] / n]
+    };
+    let mut pixels = vec![[0u8; 3]; (w * h) as usize];
+    let mut depth = vec![f64::INFINITY; (w * h) as usize];
+    let shade_row = |y: i32, row: &mut [[u8; 3]], row_depth: &mut [f64]| {
+        for x in 0..w {
+            let r = camera.ray(Point::new(x as f64 + 0.5, y as f64 + 0.5));
+            let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            let dv = [r[0] / n, r[1] / n, r[2] / n];
+            let dm = fr.dir_to_module(dv);
+            let (t, albedo, normal) = match intersect(fr.cam, dm, module, seabed_c) {
+                Hit::Module { t, normal, p } => {
+                    (t, module_albedo(module.unwrap(), p, normal), normal)
+                }
+                Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
+                Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
+            };
+            let mut col = [0.0; 3];
+            if t.is_finite() {
+                row_depth[x as usize] = t;
+                let cos_axis = dv[0] * axis[0] + dv[1] * axis[1] + dv[2] * axis[2];
+                // acos(c)^2 ~ 2 (1 - c) near the axis: a Gaussian cone.
+                let spot = (-2.0 * (1.0 - cos_axis) / (cone * cone)).exp();
+                let lambert = -(normal[0] * dm[0] + normal[1] * dm[1] + normal[2] * dm[2]);
+                let light =
+                    env.light_power * spot * lambert.max(0.0) / (t * t).max(0.05) + env.ambient;
+                for k in 0..3 {
+                    // Light travels out and back (e^2); backscatter builds over the range.
+                    let e = (-env.attenuation[k] * t).exp();
+                    col[k] = albedo[k] * light * e * e + env.backscatter[k] * (1.0 - e);
+                }
+            } else {
+                // Open water fades darker upward from the view axis.
+                let up = (dv[2] - axis[2]).clamp(-1.0, 1.0);
+                col = scale(env.backscatter, 0.95 - 0.35 * up);
+            }
+            let px = &mut row[x as usize];
+            for k in 0..3 {
+                px[k] = (col[k] * env.exposure * 255.0).clamp(0.0, 255.0) as u8;
+            }
+        }
+    };
+    // Rows are independent: split them over the cores.
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8);
+    let rows_per = ((h as usize) + workers - 1) / workers;
+    std::thread::scope(|scope| {
+        for (k, (pix, dep)) in pixels
+            .chunks_mut(rows_per * w as usize)
+            .zip(depth.chunks_mut(rows_per * w as usize))
+            .enumerate()
+        {
+            let shade_row = &shade_row;
+            scope.spawn(move || {
+                for (j, (row, row_depth)) in pix
+                    .chunks_mut(w as usize)
+                    .zip(dep.chunks_mut(w as usize))
+                    .enumerate()
+                {
+                    shade_row((k * rows_per + j) as i32, row, row_depth);
+                }
+            });
+        }
+    });
+    let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0))?;
+    for y in 0..h {
+        let row = img.at_row_mut::<Vec3b>(y)?;
+        for (dst, src) in row
+            .iter_mut()
+            .zip(&pixels[(y * w) as usize..((y + 1) * w) as usize])
+        {
+            *dst = Vec3b::from(*src);
+        }
+    }
+
+    let mut rng = Rng::new(env.seed ^ 0xABCD);
+    // Marine snow: lit particles between the camera and the scene.
+    for _ in 0..env.snow {
+        let (x, y) = (rng.range(0.0, w as f64), rng.range(0.0, h as f64));
+        let dist = rng.range(0.3, 3.0);
+        if dist
+            >= depth[(y as i32).clamp(0, h - 1) as usize * w as usize
+                + (x as i32).clamp(0, w - 1) as usize]
+        {
+            continue;
+        }
+        let radius = (rng.range(0.0006, 0.0025) * camera.f / dist).clamp(1.0, 6.0);
+        let b = (env.light_power * 0.02 / (dist * dist)).min(0.9) * env.exposure * 255.0;
+        let c = Scalar::new(b * 0.9, b, b * 0.95, 0.0);
+        // Particles are faint and soft: add light rather than paint over.
+        let centre = CvPoint::new(x as i32, y as i32);
+        let r = radius.ceil() as i32;
+        let roi_rect = core::Rect::new(
+            (centre.x - r).max(0),
+            (centre.y - r).max(0),
+            2 * r + 1,
+            2 * r + 1,
+        ) & core::Rect::new(0, 0, w, h);
+        if roi_rect.width <= 0 || roi_rect.height <= 0 {
+            continue;
+        }
+        let mut dot = Mat::new_rows_cols_with_default(
+            roi_rect.height,
+            roi_rect.width,
+            core::CV_8UC3,
+            Scalar::all(0.0),
+        )?;
+        imgproc::circle(
+            &mut dot,
+            CvPoint::new(centre.x - roi_rect.x, centre.y - roi_rect.y),
+            radius as i32,
+            c,
+            -1,
+            imgproc::LINE_AA,
+            0,
+        )?;
+        let mut roi = Mat::roi_mut(&mut img, roi_rect)?;
+        let mut sum = Mat::default();
+        core::add_def(&roi, &dot, &mut sum)?;
+        sum.copy_to(&mut roi)?;
+    }
+    if env.blur_sigma > 0.05 {
+        let mut b = Mat::default();
+        imgproc::gaussian_blur(
+            &img,
+            &mut b,
+            Size::new(0, 0),
+            env.blur_sigma,
+            0.0,
+            core::BORDER_REFLECT,
+        )?;
+        img = b;
+    }
+    if env.noise_sigma > 0.0 {
+        let mut noise = Mat::new_rows_cols_with_default(h, w, core::CV_16SC3, Scalar::all(0.0))?;
+        core::set_rng_seed((env.seed & 0x7fff_ffff) as i32)?;
+        core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(env.noise_sigma))?;
+        let mut wide = Mat::default();
+        img.convert_to(&mut wide, core::CV_16SC3, 1.0, 0.0)?;
+        let mut sum = Mat::default();
+        core::add_def(&wide, &noise, &mut sum)?;
+        sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0)?;
+    }
+    if let Some([top, bottom]) = &env.overlay {
+        let k = h as f64 / 720.0;
+        let th = ((2.0 * k).round() as i32).max(1);
+        for (text, y) in [(top, 36.0 * k), (bottom, h as f64 - 22.0 * k)] {
+            imgproc::put_text(
+                &mut img,
+                text,
+                CvPoint::new((18.0 * k) as i32, y as i32),
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                0.75 * k,
+                Scalar::all(250.0),
+                th,
+                imgproc::LINE_AA,
+                false,
+            )?;
+        }
+    }
+    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module);
+    Ok((img, truth))
+}
+
+fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {
+    camera.project(fr.to_vehicle(p))
+}
+
+fn ground_truth(
+    camera: &Camera,
+    hfov_deg: f64,
+    tilt_deg: f64,
+    pose: &Pose,
+    fr: &Frame,
+    module: Option<&Module>,
+) -> Truth {
+    let mut truth = Truth {
+        psi_deg: 0.0,
+        lateral_m: 0.0,
+        structure_visible: false,
+        labels: Vec::new(),
+        side: "none",
+        hfov_deg,
+        tilt_deg,
+        width: camera.width as u32,
+        height: camera.height as u32,
+        camera_height_m: pose.camera_height_m,
+        standoff_m: pose.standoff_m,
+    };
+    let Some(m) = module else { return truth };
+    let [w, d, _] = m.size;
+    // Sides: outward normal, top-edge ends (a, b).
+    let sides: [(&'static str, [f64; 2], [f64; 2], [f64; 2]); 4] = [
+        ("front", [0.0, -1.0], [-w / 2.0, 0.0], [w / 2.0, 0.0]),
+        ("right", [1.0, 0.0], [w / 2.0, 0.0], [w / 2.0, d]),
+        ("back", [0.0, 1.0], [w / 2.0, d], [-w / 2.0, d]),
+        ("left", [-1.0, 0.0], [-w / 2.0, d], [-w / 2.0, 0.0]),
+    ];
+    let forward = [fr.psi.sin(), fr.psi.cos()];
+    let right = [fr.psi.cos(), -fr.psi.sin()];
+    let heading = forward[0].atan2(forward[1]);
+    let wrap = |x: f64| {
+        let mut x = x;
+        while x > std::f64::consts::PI {
+            x -= std::f64::consts::TAU;
+        }
+        while x <= -std::f64::consts::PI {
+            x += std::f64::consts::TAU;
+        }
+        x
+    };
+    let mut best: Option<(f64, &'static str, f64, f64)> = None;
+    for (name, n, e0, e1) in sides {
+        let mid = [(e0[0] + e1[0]) / 2.0, (e0[1] + e1[1]) / 2.0];
+        let to_cam = [fr.cam[0] - mid[0], fr.cam[1] - mid[1]];
+        if n[0] * to_cam[0] + n[1] * to_cam[1] <= 0.0 {
+            continue;
+        }
+        // Visible length of the edge inside the frame.
+        let inside = (0..=40)
+            .filter(|i| {
+                let t = *i as f64 / 40.0;
+                let p = [
+                    e0[0] + t * (e1[0] - e0[0]),
+                    e0[1] + t * (e1[1] - e0[1]),
+                    0.0,
+                ];
+                project(camera, fr, p).is_some_and(|q| {
+                    q.x >= 0.0 && q.x < camera.width && q.y >= 0.0 && q.y < camera.height
+                })
+            })
+            .count();
+        let len = ((e1[0] - e0[0]).powi(2) + (e1[1] - e0[1]).powi(2)).sqrt();
+        let a = project(camera, fr, [e0[0], e0[1], 0.0]);
+        let b = project(camera, fr, [e1[0], e1[1], 0.0]);
+        let px_len = match (a, b) {
+            (Some(a), Some(b)) => (a.x - b.x).hypot(a.y - b.y) * inside as f64 / 41.0,
+            _ => 0.0,
+        };
+        let _ = len;
+        if px_len < 0.1 * camera.width {
+            continue;
+        }
+        let square = (-n[0]).atan2(-n[1]);
+        let psi = wrap(heading - square);
+        let lateral = (mid[0] - fr.cam[0]) * right[0] + (mid[1] - fr.cam[1]) * right[1];
+        if best.map_or(true, |b| psi.abs() < b.0.abs()) {
+            best = Some((psi, name, lateral, px_len));
+        }
+    }
+    if let Some((psi, name, lateral, _)) = best {
+        truth.psi_deg = psi.to_degrees();
+        truth.lateral_m = lateral;
+        truth.structure_visible = true;
+        truth.side = name;
+    }
+    for plate in &m.labels {
+        let corners = [
+            (plate.a0, plate.b0),
+            (plate.a1, plate.b0),
+            (plate.a1, plate.b1),
+            (plate.a0, plate.b1),
+        ];
+        let pts: Option<Vec<Point>> = corners
+            .iter()
+            .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
+            .collect();
+        let Some(pts) = pts else { continue };
+        let (x0, y0) = pts
+            .iter()
+            .fold((f64::MAX, f64::MAX), |m, p| (m.0.min(p.x), m.1.min(p.y)));
+        let (x1, y1) = pts
+            .iter()
+            .fold((f64::MIN, f64::MIN), |m, p| (m.0.max(p.x), m.1.max(p.y)));
+        let full = (x1 - x0) * (y1 - y0);
+        let (cx0, cy0, cx1, cy1) = (
+            x0.max(0.0),
+            y0.max(0.0),
+            x1.min(camera.width),
+            y1.min(camera.height),
+        );
+        if cx1 <= cx0 || cy1 <= cy0 || full <= 0.0 {
+            continue;
+        }
+        if (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full {
+            truth.labels.push([
+                cx0.round() as i32,
+                cy0.round() as i32,
+                (cx1 - cx0).round() as i32,
+                (cy1 - cy0).round() as i32,
+            ]);
+        }
+    }
+    truth
+}
