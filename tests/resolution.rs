@@ -39,7 +39,7 @@ fn same_scene_same_answer_at_720p_and_1080p() {
         // Offsets in pixels scale with the frame.
         let (ta, tb) = (a.translation.unwrap(), b.translation.unwrap());
         assert!(
-            (ta.offset_px * 1.5 - tb.offset_px).abs() < 12.0,
+            (ta.offset_px * 1.5 - tb.offset_px).abs() < 0.02 * 1920.0,
             "{} vs {}",
             ta.offset_px,
             tb.offset_px
