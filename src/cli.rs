@@ -34,6 +34,35 @@ pub enum Command {
     Synth(SynthArgs),
     /// Score guidance against ground truth: turn, yaw, hold, sway, labels, false structure.
     Eval(EvalArgs),
+    /// Closed-loop trial: a simulated vehicle follows the suggestions on rendered frames.
+    Sim(SimArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct SimArgs {
+    /// Number of seeded random starts (|psi| up to 35 deg, lateral up to 1.5 m, stand-off 2-3.5 m).
+    #[arg(long, default_value_t = 20)]
+    pub runs: usize,
+    /// Most steps per run; a run also ends when the suggestion is "hold".
+    #[arg(long, default_value_t = 30)]
+    pub steps: usize,
+    /// Seed of the starts and scenes.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Rendered frame width, px.
+    #[arg(long, default_value_t = 960)]
+    pub width: u32,
+    /// Rendered frame height, px.
+    #[arg(long, default_value_t = 540)]
+    pub height: u32,
+    /// Also write every run as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// No line per run on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
 }
 
 #[derive(Args, Debug)]

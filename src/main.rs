@@ -19,6 +19,7 @@ fn main() {
         Command::Frame(args) => commands::frame(args),
         Command::Synth(args) => commands::synth::synth(args),
         Command::Eval(args) => commands::eval::eval(args),
+        Command::Sim(args) => commands::sim::sim(args),
     };
     let code = match result {
         Ok(code) => code,

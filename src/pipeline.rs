@@ -14,7 +14,7 @@ use crate::stages::rotation::{
     estimate_rotation, maneuver, reference_line, ClassifiedLine, Maneuver, Rotation,
 };
 use crate::stages::suggestion::{suggest, Suggestion};
-use crate::stages::translation::{estimate_translation, Translation};
+use crate::stages::translation::{estimate_translation, extend_to_corners, Translation};
 use crate::stages::vanishing::least_squares_intersection;
 use anyhow::Result;
 use opencv::core::Mat;
@@ -219,12 +219,18 @@ impl Pipeline {
                 .map(|l| l.line()),
         );
         let translation = rotation.as_ref().map(|r| {
-            estimate_translation(
-                &r.reference.segment,
-                &camera,
-                p.offset_tolerance,
-                p.camera.camera_height_m,
-            )
+            let verticals: Vec<_> = lines
+                .iter()
+                .filter(|l| l.class.is_vertical())
+                .map(|l| *l.line())
+                .collect();
+            let margin = fp.border as f64 + 3.0;
+            let edge = if p.refine_lines {
+                extend_to_corners(&r.reference.segment, &verticals, w as f64, h as f64, margin)
+            } else {
+                r.reference.segment
+            };
+            estimate_translation(&edge, &camera, p.offset_tolerance, p.camera.camera_height_m)
         });
 
         lap(&mut t.guidance);

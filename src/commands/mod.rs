@@ -1,6 +1,7 @@
 //! The subcommands: options in, files and exit codes out.
 
 pub mod eval;
+pub mod sim;
 pub mod synth;
 
 use crate::cli::{FrameArgs, GuideArgs};

@@ -8,10 +8,47 @@ use crate::params::{FrameParams, Params};
 use anyhow::Result;
 use opencv::core::{self, Mat, Size, Vector};
 use opencv::imgproc;
+use opencv::prelude::*;
 
 pub struct EdgeMap {
     /// The masked Canny edges (255 = edge).
     pub edges: Mat,
+}
+
+/// Stretches the 1st..99th percentile of a grey image to 0..255, so that
+/// Canny's fixed thresholds see a dim, hazy frame as a well-lit one. A
+/// global stretch, unlike CLAHE, does not lift local texture.
+pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
+    let (lo, alpha) = contrast_gain(grey)?;
+    let mut out = Mat::default();
+    grey.convert_to(&mut out, core::CV_8U, alpha, -lo * alpha)?;
+    Ok(out)
+}
+
+/// The 1st percentile and the gain that maps the 1st..99th percentile
+/// range to 0..255 (at most 255/24: a flat frame stays flat rather than
+/// having its noise amplified).
+pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
+    let mut hist = [0u64; 256];
+    for y in 0..grey.rows() {
+        for v in grey.at_row::<u8>(y)? {
+            hist[*v as usize] += 1;
+        }
+    }
+    let total: u64 = hist.iter().sum();
+    let percentile = |q: f64| {
+        let target = (q * total as f64) as u64;
+        let mut acc = 0;
+        for (i, n) in hist.iter().enumerate() {
+            acc += n;
+            if acc > target {
+                return i as f64;
+            }
+        }
+        255.0
+    };
+    let (lo, hi) = (percentile(0.01), percentile(0.99));
+    Ok((lo, 255.0 / (hi - lo).max(24.0)))
 }
 
 pub fn edge_map(
@@ -30,8 +67,9 @@ pub fn edge_map(
         // Departure: V - S only shows grey structure against saturated water;
         // under a strong colour cast the module is saturated too and only
         // its brightness steps remain.
+        let stretched = stretch_contrast(&pre.gray)?;
         let mut grey = Mat::default();
-        imgproc::gaussian_blur_def(&pre.gray, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
+        imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
         let mut grey_edges = Mat::default();
         imgproc::canny_def(&grey, &mut grey_edges, params.canny_low, params.canny_high)?;
         let mut both = Mat::default();
@@ -62,6 +100,40 @@ mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
     use opencv::core::{Rect, Scalar};
+
+    #[test]
+    fn contrast_stretch_maps_percentiles_to_full_range() {
+        let mut img =
+            Mat::new_rows_cols_with_default(100, 100, core::CV_8UC1, Scalar::all(40.0)).unwrap();
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(0, 0, 50, 100),
+            Scalar::all(80.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let out = stretch_contrast(&img).unwrap();
+        assert_eq!(*out.at_2d::<u8>(10, 10).unwrap(), 255);
+        assert_eq!(*out.at_2d::<u8>(10, 90).unwrap(), 0);
+        // Nearly flat: the step of 8 levels is at most tripled, not made 255.
+        let mut flat =
+            Mat::new_rows_cols_with_default(100, 100, core::CV_8UC1, Scalar::all(100.0)).unwrap();
+        imgproc::rectangle(
+            &mut flat,
+            Rect::new(0, 0, 50, 100),
+            Scalar::all(108.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let out = stretch_contrast(&flat).unwrap();
+        let step =
+            *out.at_2d::<u8>(10, 10).unwrap() as i32 - *out.at_2d::<u8>(10, 90).unwrap() as i32;
+        assert!(step <= 90 && step >= 8, "{step}");
+    }
 
     #[test]
     fn grey_face_on_blue_water_gives_edges_on_its_outline_only() {

@@ -14,6 +14,7 @@ use crate::params::{FrameParams, Params};
 use anyhow::Result;
 use opencv::core::{self, Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
+use opencv::prelude::*;
 use serde::Serialize;
 
 /// An axis-aligned label box `[x, y, w, h]` in pixels.
@@ -95,8 +96,14 @@ pub fn detect_labels(
     imgproc::morphology_ex_def(&pre.gray, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
     let mut shadowless = Mat::default();
     core::subtract_def(&closed, &pre.v, &mut shadowless)?;
+    // Departure: the black-hat scales with the light; the frame's contrast
+    // gain makes the noise floor and ink level mean the same in a dim,
+    // hazy frame as in a bright one.
+    let (_, gain) = super::edges::contrast_gain(&pre.gray)?;
+    let mut scaled = Mat::default();
+    shadowless.convert_to(&mut scaled, core::CV_8U, gain.max(1.0), 0.0)?;
     let mut masked = Mat::default();
-    core::bitwise_and_def(&shadowless, keep_mask, &mut masked)?;
+    core::bitwise_and_def(&scaled, keep_mask, &mut masked)?;
     // Departure: responses below the noise floor are zeroed, or histogram
     // equalisation turns sensor noise on flat surfaces into blobs.
     let mut cut = Mat::default();

@@ -2,7 +2,7 @@
 
 use super::refine::Segment;
 use super::rotation::Direction;
-use crate::geometry::{Camera, Point};
+use crate::geometry::{Camera, Line, Point};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Translation {
@@ -10,6 +10,61 @@ pub struct Translation {
     pub offset_px: f64,
     pub offset_m: Option<f64>,
     pub direction: Direction,
+}
+
+/// Where the reference edge runs out of the frame, its visible midpoint is
+/// not the side's midpoint. The module's corner on that side still lies
+/// where a near-vertical structure line (a vertical corner edge, or a
+/// receding top edge) crosses the reference line beyond the frame: the
+/// nearest such crossing replaces the clipped end. Departure from the
+/// thesis, which has no notion of the edge's extent.
+pub fn extend_to_corners(
+    reference: &Segment,
+    verticals: &[Line],
+    width: f64,
+    height: f64,
+    margin: f64,
+) -> Segment {
+    let line = reference.line;
+    let at_border = |p: Point| {
+        p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
+    };
+    let (t0, t1) = (line.along(reference.start), line.along(reference.end));
+    let length = (t1 - t0).abs();
+    let beyond = |t_end: f64, outward: f64| -> Option<f64> {
+        verticals
+            .iter()
+            .filter_map(|v| intersection(&line, v))
+            .map(|p| line.along(p))
+            .filter(|t| (t - t_end) * outward > 0.0 && (t - t_end).abs() < 1.5 * length)
+            .min_by(|a, b| (a - t_end).abs().total_cmp(&(b - t_end).abs()))
+    };
+    let mut out = *reference;
+    let outward = (t1 - t0).signum();
+    if at_border(reference.start) {
+        if let Some(t) = beyond(t0, -outward) {
+            out.start = line.point_at(t);
+        }
+    }
+    if at_border(reference.end) {
+        if let Some(t) = beyond(t1, outward) {
+            out.end = line.point_at(t);
+        }
+    }
+    out
+}
+
+fn intersection(a: &Line, b: &Line) -> Option<Point> {
+    let ((c1, s1), (c2, s2)) = (a.normal(), b.normal());
+    let det = c1 * s2 - s1 * c2;
+    if det.abs() < 1e-6 {
+        return None;
+    }
+    let p = Point::new(
+        (a.rho * s2 - b.rho * s1) / det,
+        (c1 * b.rho - c2 * a.rho) / det,
+    );
+    p.is_finite().then_some(p)
 }
 
 /// `tolerance` is a fraction of the frame width; `camera_height_m` is the
@@ -66,6 +121,25 @@ mod tests {
             None,
         );
         assert_eq!(c.direction, Direction::Hold);
+    }
+
+    #[test]
+    fn clipped_end_extends_to_the_corner_beyond_the_frame() {
+        // The edge y = 400 runs out of the frame on the left; a vertical
+        // corner edge crosses it at x = -150, another line at x = 900 lies
+        // inside the visible part and must not be taken.
+        let seg = segment(Point::new(5.0, 400.0), Point::new(1000.0, 400.0));
+        let corner = Line::through(Point::new(-150.0, 400.0), Point::new(-100.0, 900.0));
+        let inside = Line::new(900.0, 0.0);
+        let ext = extend_to_corners(&seg, &[corner, inside], 1280.0, 720.0, 13.0);
+        assert!((ext.start.x + 150.0).abs() < 1e-6, "{:?}", ext.start);
+        assert_eq!(ext.end, seg.end);
+        // An end inside the frame is the corner itself: unchanged.
+        let inner = segment(Point::new(200.0, 400.0), Point::new(1000.0, 400.0));
+        assert_eq!(
+            extend_to_corners(&inner, &[corner], 1280.0, 720.0, 13.0),
+            inner
+        );
     }
 
     #[test]

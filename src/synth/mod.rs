@@ -270,7 +270,7 @@ pub fn random_environment(rng: &mut Rng, scenario: Scenario) -> Environment {
 }
 
 /// Camera pose from a module-frame position (a, b) and heading, deg.
-fn pose_from(ca: f64, cb: f64, psi_deg: f64, camera_height_m: f64) -> Pose {
+pub fn pose_from(ca: f64, cb: f64, psi_deg: f64, camera_height_m: f64) -> Pose {
     let psi = psi_deg.to_radians();
     let (f, r) = ([psi.sin(), psi.cos()], [psi.cos(), -psi.sin()]);
     let d = [-ca, -cb];
