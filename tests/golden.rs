@@ -19,6 +19,9 @@ fn tolerance(key: &str) -> f64 {
         "offset_px" | "x" | "y" | "segment" => 8.0,
         "bbox" => 6.0,
         "hough" => f64::INFINITY, // the raw Hough count is not a contract
+        // [rho, theta, class]: a level line may sit either side of theta = pi/2
+        // (class 1 or 2); rho and theta are held by the rotation fields.
+        "items" => 1.5,
         "pts_ms" => 0.5,
         _ => 1e-9,
     }

@@ -133,10 +133,11 @@ pub fn refine(
             support: 0,
         }
     };
-    // Wide first (Hough's line can be a few px off at the ends), then tight.
+    // Wide first (Hough's line can be a few px off at the ends), then
+    // tighter: each fit reaches further along the edge than the last.
     let mut current = *line;
     let mut run = Vec::new();
-    for tol in [cfg.tolerance_px * 2.0, cfg.tolerance_px] {
+    for tol in [cfg.tolerance_px * 2.0, cfg.tolerance_px * 1.5, cfg.tolerance_px, cfg.tolerance_px] {
         run = longest_run(&current, edges, cfg, tol, observed);
         if run.len() < cfg.min_support {
             return fallback();
