@@ -15,7 +15,7 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{estimate_translation, extend_to_corners, Translation};
-use crate::stages::vanishing::least_squares_intersection;
+use crate::stages::vanishing::{robust_intersection, AnchoredLine};
 use anyhow::Result;
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -124,7 +124,16 @@ impl Pipeline {
         let fp = p.for_frame(w, h);
         let camera = Camera::from_hfov(w, h, p.camera.hfov_deg, p.camera.tilt_deg);
 
-        let line_mask = interference_mask(&pre, p, &fp)?;
+        // Burned-in overlay text is masked for the lines too: thin strokes
+        // of small text can slip through the thesis mask's blob filters,
+        // and a line of text is a long horizontal edge.
+        let label_mask = overlay_mask(&pre, p, &fp)?;
+        let mut line_mask = Mat::default();
+        opencv::core::bitwise_and_def(
+            &interference_mask(&pre, p, &fp)?,
+            &label_mask,
+            &mut line_mask,
+        )?;
         lap(&mut t.line_mask);
         let edges = edge_map(&pre, &line_mask, p, &fp)?;
         lap(&mut t.edges);
@@ -212,11 +221,19 @@ impl Pipeline {
         )
         .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
         let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
-        let vanishing_point = least_squares_intersection(
-            lines
-                .iter()
-                .filter(|l| l.class.is_vertical())
-                .map(|l| l.line()),
+        let verticals: Vec<AnchoredLine> = lines
+            .iter()
+            .filter(|l| l.class.is_vertical())
+            .map(|l| AnchoredLine {
+                line: *l.line(),
+                anchor: l.segment.midpoint(),
+                weight: l.segment.length().max(1.0),
+            })
+            .collect();
+        let vanishing_point = robust_intersection(
+            &verticals,
+            1f64.to_radians(),
+            Some((camera.horizon_row(), 0.1 * camera.f)),
         );
         let translation = rotation.as_ref().map(|r| {
             let verticals: Vec<_> = lines
@@ -234,7 +251,6 @@ impl Pipeline {
         });
 
         lap(&mut t.guidance);
-        let label_mask = overlay_mask(&pre, p, &fp)?;
         let labels = detect_labels(&pre, &label_mask, p, &fp)?;
         lap(&mut t.labels);
         let suggestion = suggest(rotation.as_ref(), translation.as_ref());

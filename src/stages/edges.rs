@@ -26,7 +26,7 @@ pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
 }
 
 /// The 1st percentile and the gain that maps the 1st..99th percentile
-/// range to 0..255 (at most 255/24: a flat frame stays flat rather than
+/// range to 0..255 (at most 4x: a flat frame stays flat rather than
 /// having its noise amplified).
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
     let mut hist = [0u64; 256];
@@ -48,7 +48,7 @@ pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
         255.0
     };
     let (lo, hi) = (percentile(0.01), percentile(0.99));
-    Ok((lo, 255.0 / (hi - lo).max(24.0)))
+    Ok((lo, 255.0 / (hi - lo).max(64.0)))
 }
 
 pub fn edge_map(
@@ -71,7 +71,13 @@ pub fn edge_map(
         let mut grey = Mat::default();
         imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
         let mut grey_edges = Mat::default();
-        imgproc::canny_def(&grey, &mut grey_edges, params.canny_low, params.canny_high)?;
+        // Grey holds texture that V - S suppresses: stricter hysteresis.
+        imgproc::canny_def(
+            &grey,
+            &mut grey_edges,
+            params.canny_low.max(15.0),
+            params.canny_high.max(60.0),
+        )?;
         let mut both = Mat::default();
         core::bitwise_or_def(&canny, &grey_edges, &mut both)?;
         canny = both;
@@ -108,7 +114,7 @@ mod tests {
         imgproc::rectangle(
             &mut img,
             Rect::new(0, 0, 50, 100),
-            Scalar::all(80.0),
+            Scalar::all(200.0),
             -1,
             imgproc::LINE_8,
             0,
@@ -117,7 +123,7 @@ mod tests {
         let out = stretch_contrast(&img).unwrap();
         assert_eq!(*out.at_2d::<u8>(10, 10).unwrap(), 255);
         assert_eq!(*out.at_2d::<u8>(10, 90).unwrap(), 0);
-        // Nearly flat: the step of 8 levels is at most tripled, not made 255.
+        // Nearly flat: the step of 8 levels is at most quadrupled, not made 255.
         let mut flat =
             Mat::new_rows_cols_with_default(100, 100, core::CV_8UC1, Scalar::all(100.0)).unwrap();
         imgproc::rectangle(
@@ -132,7 +138,7 @@ mod tests {
         let out = stretch_contrast(&flat).unwrap();
         let step =
             *out.at_2d::<u8>(10, 10).unwrap() as i32 - *out.at_2d::<u8>(10, 90).unwrap() as i32;
-        assert!(step <= 90 && step >= 8, "{step}");
+        assert!((8..=34).contains(&step), "{step}");
     }
 
     #[test]

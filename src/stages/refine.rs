@@ -137,7 +137,12 @@ pub fn refine(
     // tighter: each fit reaches further along the edge than the last.
     let mut current = *line;
     let mut run = Vec::new();
-    for tol in [cfg.tolerance_px * 2.0, cfg.tolerance_px * 1.5, cfg.tolerance_px, cfg.tolerance_px] {
+    for tol in [
+        cfg.tolerance_px * 2.0,
+        cfg.tolerance_px * 1.5,
+        cfg.tolerance_px,
+        cfg.tolerance_px,
+    ] {
         run = longest_run(&current, edges, cfg, tol, observed);
         if run.len() < cfg.min_support {
             return fallback();
