@@ -1,0 +1,164 @@
+//! Accuracy gate: a small freshly rendered set (seed 2024, never used for
+//! tuning) through `synth` and `eval --set`, end to end through H.264.
+//! The gates sit a little below what the pipeline measured when they were
+//! set (README, "Accuracy"); a change that drops below them is a regression.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+
+#[test]
+fn generated_set_meets_the_regression_gates() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let s = set.to_str().unwrap();
+    let o = run(&[
+        "synth", "--out", s, "--frames", "12", "--seed", "2024", "--width", "640", "--height",
+        "360", "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for scenario in [
+        "rotation_sweep",
+        "lateral_sweep",
+        "corner_orbit",
+        "random_walk",
+        "label_closeup",
+        "open_water",
+    ] {
+        assert!(
+            set.join(format!("{scenario}.mp4")).exists(),
+            "{scenario}.mp4"
+        );
+        let gt = std::fs::read_to_string(set.join(format!("{scenario}.gt.jsonl"))).unwrap();
+        assert_eq!(gt.lines().count(), 12);
+    }
+    let json = dir.path().join("eval.json");
+    let o = run(&["eval", "--set", s, "--json", json.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{table}");
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let all = &report["overall"];
+    let get = |k: &str| {
+        all[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} missing: {all}"))
+    };
+    assert_eq!(all["frames_truth"], 72);
+    assert!(
+        get("turn_accuracy") >= 0.65,
+        "turn accuracy {}\n{table}",
+        get("turn_accuracy")
+    );
+    assert!(
+        get("turn_coverage") >= 0.9,
+        "turn coverage {}\n{table}",
+        get("turn_coverage")
+    );
+    assert!(
+        get("yaw_mae_deg") <= 7.0,
+        "yaw MAE {}\n{table}",
+        get("yaw_mae_deg")
+    );
+    assert!(
+        get("hold_accuracy") >= 0.8,
+        "hold accuracy {}\n{table}",
+        get("hold_accuracy")
+    );
+    assert!(
+        get("sway_accuracy") >= 0.45,
+        "sway accuracy {}\n{table}",
+        get("sway_accuracy")
+    );
+    assert!(
+        get("label_f1") >= 0.28,
+        "label F1 {}\n{table}",
+        get("label_f1")
+    );
+    assert!(
+        get("false_structure_rate") <= 0.1,
+        "false structure {}\n{table}",
+        get("false_structure_rate")
+    );
+}
+
+#[test]
+fn synth_is_deterministic_and_rejects_bad_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for d in [&a, &b] {
+        let o = run(&[
+            "synth",
+            "--out",
+            d.to_str().unwrap(),
+            "--scenario",
+            "rotation_sweep",
+            "--frames",
+            "2",
+            "--width",
+            "320",
+            "--height",
+            "180",
+            "--stills",
+            "-q",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let read = |d: &std::path::Path| {
+        std::fs::read(d.join("rotation_sweep").join("frame_000001.png")).unwrap()
+    };
+    assert_eq!(read(&a), read(&b), "same seed, same pixels");
+    assert_eq!(
+        std::fs::read_to_string(a.join("rotation_sweep.gt.jsonl")).unwrap(),
+        std::fs::read_to_string(b.join("rotation_sweep.gt.jsonl")).unwrap()
+    );
+    assert_fails(
+        &run(&["synth", "--out", a.to_str().unwrap(), "--scenario", "nope"]),
+        2,
+        "unknown scenario",
+    );
+    assert_fails(
+        &run(&["synth", "--out", a.to_str().unwrap(), "--width", "31"]),
+        2,
+        "--width",
+    );
+    assert_fails(&run(&["eval", "--truth", "x.gt.jsonl"]), 2, "pairs");
+}
+
+#[test]
+fn sim_runs_closed_loop_and_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("sim.json");
+    let o = run(&[
+        "sim",
+        "--runs",
+        "2",
+        "--steps",
+        "6",
+        "--width",
+        "480",
+        "--height",
+        "270",
+        "--json",
+        json.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("closed loop:"));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(r["runs"], 2);
+    for run in r["results"].as_array().unwrap() {
+        let steps = run["steps"].as_u64().unwrap();
+        assert!(steps <= 6);
+        assert!(run["start_psi_deg"].as_f64().unwrap().abs() <= 35.0);
+        assert!(run["start_lateral_m"].as_f64().unwrap().abs() <= 1.5);
+        // One suggestion per step, plus the final "hold" when the run stopped on one.
+        let sugg = run["suggestions"].as_array().unwrap();
+        let n = sugg.len() as u64;
+        assert!(
+            n == steps || (n == steps + 1 && sugg.last().unwrap() == "hold"),
+            "{run}"
+        );
+    }
+}
