@@ -44,7 +44,9 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
     imgproc::threshold(
         &white,
         &mut text,
-        params.mask_threshold,
+        // Anti-aliased strokes of small overlay text fall below the line
+        // mask's 200; in the bands, any near-white is taken as overlay.
+        params.mask_threshold - 60.0,
         255.0,
         imgproc::THRESH_BINARY,
     )?;
@@ -188,11 +190,17 @@ pub fn detect_labels(
         if ink_fraction < params.label_min_ink {
             continue;
         }
+        // The blob is the text; the plate around it has a margin of about
+        // a third of the text height (clipped to the frame).
+        let pad = (0.3 * r.height as f64).round() as i32;
+        let (x0, y0) = ((r.x - pad).max(0), (r.y - pad).max(0));
+        let x1 = (r.x + r.width + pad).min(pre.width as i32);
+        let y1 = (r.y + r.height + pad).min(pre.height as i32);
         out.push(LabelBox {
-            x: r.x,
-            y: r.y,
-            w: r.width,
-            h: r.height,
+            x: x0,
+            y: y0,
+            w: x1 - x0,
+            h: y1 - y0,
             ink: ink_fraction,
         });
     }

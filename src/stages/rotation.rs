@@ -71,6 +71,8 @@ pub struct Maneuver {
 /// model, within `family_tol_deg`) are the far edge, label plates, pipes on
 /// the face and the facing edge itself; the facing edge is the nearest, so
 /// it is the longest in the image: departure, that one is the reference.
+/// The side itself is chosen among candidates at least half as long as the
+/// longest, so a short level bit of clutter does not decide it.
 ///
 /// With `min_length` (refined lines) only lines whose supporting edge run
 /// is at least that long (px) are candidates; `None` (unrefined Hough
@@ -86,7 +88,15 @@ pub fn reference_line(
         .filter(|l| l.class.is_horizontal())
         .filter(|l| min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m))
         .collect();
-    let most_horizontal = candidates.iter().min_by(|a, b| {
+    // The side is chosen among the long candidates: a short straight bit
+    // (plate edge, text, texture) that happens to be level must not pick it.
+    let longest = candidates
+        .iter()
+        .map(|l| l.segment.length())
+        .fold(0.0, f64::max);
+    let long_enough =
+        |l: &&&ClassifiedLine| min_length.is_none() || l.segment.length() >= 0.5 * longest;
+    let most_horizontal = candidates.iter().filter(long_enough).min_by(|a, b| {
         let ka = a.line().image_angle_deg().abs();
         let kb = b.line().image_angle_deg().abs();
         ka.total_cmp(&kb).then(b.votes.total_cmp(&a.votes))
