@@ -211,6 +211,9 @@ pub struct AnalysisArgs {
     #[arg(long, default_value_t = 0.85, help_heading = "Guidance")]
     pub maneuver_sway_m: f64,
 
+    /// Run the thesis method alone, with SPEC's fixes but none of this tool's departures (README): for comparison.
+    #[arg(long, help_heading = "Lines")]
+    pub thesis_method: bool,
     /// Use pixel sizes as given instead of scaling them with the frame height.
     #[arg(long, help_heading = "Lines")]
     pub no_scale: bool,
@@ -291,7 +294,8 @@ pub struct AnalysisArgs {
 
 impl AnalysisArgs {
     pub fn params(&self) -> Params {
-        Params {
+        let p = Params {
+            thesis_method: false,
             camera: CameraParams {
                 hfov_deg: self.hfov_deg,
                 tilt_deg: self.tilt_deg,
@@ -326,6 +330,11 @@ impl AnalysisArgs {
             label_min_aspect: self.label_min_aspect,
             label_max_aspect: self.label_max_aspect,
             overlay_band: self.overlay_band,
+        };
+        if self.thesis_method {
+            p.thesis()
+        } else {
+            p
         }
     }
 }

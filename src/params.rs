@@ -29,6 +29,9 @@ impl Default for CameraParams {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Params {
     pub camera: CameraParams,
+    /// Run the thesis method alone (with SPEC's fixes of the listing's
+    /// bugs), without this tool's departures: for before/after figures.
+    pub thesis_method: bool,
     /// Scale pixel sizes with the frame height (false: use them as given).
     pub scale_with_frame: bool,
     /// Interference mask: threshold on (S - H) + (V - S).
@@ -89,6 +92,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             camera: CameraParams::default(),
+            thesis_method: false,
             scale_with_frame: true,
             mask_threshold: 200.0,
             mask_dilate_px: 80.0,
@@ -185,6 +189,15 @@ impl Params {
             return Err("--hough-max-lines must be at least 1".into());
         }
         Ok(())
+    }
+
+    /// The thesis method: every departure that has a switch is off.
+    pub fn thesis(mut self) -> Self {
+        self.thesis_method = true;
+        self.refine_lines = false;
+        self.grey_edges = false;
+        self.label_noise_floor = 0.0;
+        self
     }
 
     /// Pixel sizes for a frame of the given height.

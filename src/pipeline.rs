@@ -15,7 +15,7 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{estimate_translation, extend_to_corners, Translation};
-use crate::stages::vanishing::{robust_intersection, AnchoredLine};
+use crate::stages::vanishing::{least_squares_intersection, robust_intersection, AnchoredLine};
 use anyhow::Result;
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -230,11 +230,15 @@ impl Pipeline {
                 weight: l.segment.length().max(1.0),
             })
             .collect();
-        let vanishing_point = robust_intersection(
-            &verticals,
-            1f64.to_radians(),
-            Some((camera.horizon_row(), 0.1 * camera.f)),
-        );
+        let vanishing_point = if p.thesis_method {
+            least_squares_intersection(verticals.iter().map(|v| &v.line))
+        } else {
+            robust_intersection(
+                &verticals,
+                1f64.to_radians(),
+                Some((camera.horizon_row(), 0.1 * camera.f)),
+            )
+        };
         let translation = rotation.as_ref().map(|r| {
             let verticals: Vec<_> = lines
                 .iter()

@@ -118,11 +118,17 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
         255.0,
         imgproc::THRESH_BINARY,
     )?;
-    let labels = drop_isolated_pixels(&raw)?;
-    let join = fp.mask_join.min(fp.mask_dilate);
-    let joined = keep_large_blobs(&labels, join, fp.mask_min_blob)?;
-    // Rectangular dilations add: join + rest - 1 = the thesis's square.
-    let rest = fp.mask_dilate - join + 1;
+    let (joined, rest) = if params.thesis_method {
+        (raw, fp.mask_dilate)
+    } else {
+        let labels = drop_isolated_pixels(&raw)?;
+        let join = fp.mask_join.min(fp.mask_dilate);
+        // Rectangular dilations add: join + rest - 1 = the thesis's square.
+        (
+            keep_large_blobs(&labels, join, fp.mask_min_blob)?,
+            fp.mask_dilate - join + 1,
+        )
+    };
     let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(rest, rest))?;
     let mut mask = Mat::default();
     imgproc::dilate(

@@ -101,7 +101,11 @@ pub fn detect_labels(
     // Departure: the black-hat scales with the light; the frame's contrast
     // gain makes the noise floor and ink level mean the same in a dim,
     // hazy frame as in a bright one.
-    let (_, gain) = super::edges::contrast_gain(&pre.gray)?;
+    let gain = if params.thesis_method {
+        1.0
+    } else {
+        super::edges::contrast_gain(&pre.gray)?.1
+    };
     let mut scaled = Mat::default();
     shadowless.convert_to(&mut scaled, core::CV_8U, gain.max(1.0), 0.0)?;
     let mut masked = Mat::default();
@@ -173,7 +177,12 @@ pub fn detect_labels(
         }
     }
     let mut out = Vec::new();
-    for r in merge_words(words) {
+    let words = if params.thesis_method {
+        words
+    } else {
+        merge_words(words)
+    };
+    for r in words {
         let area = (r.width as f64) * (r.height as f64);
         if area <= 0.0 {
             continue;
@@ -192,7 +201,11 @@ pub fn detect_labels(
         }
         // The blob is the text; the plate around it has a margin of about
         // a third of the text height (clipped to the frame).
-        let pad = (0.3 * r.height as f64).round() as i32;
+        let pad = if params.thesis_method {
+            0
+        } else {
+            (0.3 * r.height as f64).round() as i32
+        };
         let (x0, y0) = ((r.x - pad).max(0), (r.y - pad).max(0));
         let x1 = (r.x + r.width + pad).min(pre.width as i32);
         let y1 = (r.y + r.height + pad).min(pre.height as i32);
