@@ -232,6 +232,7 @@ impl Params {
             label_close: px(self.label_close_px),
             label_blur: odd(self.label_blur_px),
             overlay_dilate: px(25.0),
+            overlay_stroke: px(9.0),
         }
     }
 }
@@ -256,6 +257,8 @@ pub struct FrameParams {
     pub label_close: i32,
     pub label_blur: i32,
     pub overlay_dilate: i32,
+    /// Overlay text strokes are narrower than this (white top-hat kernel).
+    pub overlay_stroke: i32,
 }
 
 #[cfg(test)]

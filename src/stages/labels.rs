@@ -40,16 +40,28 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
     let (w, h) = (pre.width as i32, pre.height as i32);
     let mut white = Mat::default();
     core::subtract_def(&pre.v, &pre.s, &mut white)?;
-    let mut text = Mat::default();
+    let mut near_white = Mat::default();
     imgproc::threshold(
         &white,
-        &mut text,
+        &mut near_white,
         // Anti-aliased strokes of small overlay text fall below the line
-        // mask's 200; in the bands, any near-white is taken as overlay.
+        // mask's 200; in the bands, any near-white stroke is taken as overlay.
         params.mask_threshold - 60.0,
         255.0,
         imgproc::THRESH_BINARY,
     )?;
+    // Strokes, not areas: a white label plate near the top of the frame is
+    // wide and flat, so its white top-hat is low; text strokes stand out.
+    let stroke = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(fp.overlay_stroke, fp.overlay_stroke),
+    )?;
+    let mut tophat = Mat::default();
+    imgproc::morphology_ex_def(&pre.v, &mut tophat, imgproc::MORPH_TOPHAT, &stroke)?;
+    let mut thin = Mat::default();
+    imgproc::threshold(&tophat, &mut thin, 40.0, 255.0, imgproc::THRESH_BINARY)?;
+    let mut text = Mat::default();
+    core::bitwise_and_def(&near_white, &thin, &mut text)?;
     // Real labels may be white too: only the bands where burned-in overlay
     // text sits are searched for it.
     let band = ((params.overlay_band * h as f64).round() as i32).clamp(0, h);
