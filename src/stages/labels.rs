@@ -110,16 +110,18 @@ pub fn detect_labels(
     imgproc::morphology_ex_def(&pre.gray, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
     let mut shadowless = Mat::default();
     core::subtract_def(&closed, &pre.v, &mut shadowless)?;
-    // Departure: the black-hat scales with the light; the frame's contrast
-    // gain makes the noise floor and ink level mean the same in a dim,
-    // hazy frame as in a bright one.
-    let gain = if params.thesis_method {
-        1.0
+    // Departure: the black-hat scales with the light on the plate. As a
+    // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
+    // reads as it does on a bright one; the floor of 40 grey levels keeps
+    // noise on dark surfaces from becoming "contrast".
+    let scaled = if params.thesis_method {
+        shadowless
     } else {
-        super::edges::contrast_gain(&pre.gray)?.1
+        let floored = core::max_mat_f64(&closed, 40.0)?.to_mat()?;
+        let mut weber = Mat::default();
+        core::divide2(&shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
+        weber
     };
-    let mut scaled = Mat::default();
-    shadowless.convert_to(&mut scaled, core::CV_8U, gain.max(1.0), 0.0)?;
     let mut masked = Mat::default();
     core::bitwise_and_def(&scaled, keep_mask, &mut masked)?;
     // Departure: responses below the noise floor are zeroed, or histogram
