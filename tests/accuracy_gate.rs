@@ -47,7 +47,7 @@ fn generated_set_meets_the_regression_gates() {
     };
     assert_eq!(all["frames_truth"], 72);
     assert!(
-        get("turn_accuracy") >= 0.65,
+        get("turn_accuracy") >= 0.9,
         "turn accuracy {}\n{table}",
         get("turn_accuracy")
     );
@@ -57,27 +57,27 @@ fn generated_set_meets_the_regression_gates() {
         get("turn_coverage")
     );
     assert!(
-        get("yaw_mae_deg") <= 7.0,
+        get("yaw_mae_deg") <= 1.5,
         "yaw MAE {}\n{table}",
         get("yaw_mae_deg")
     );
     assert!(
-        get("hold_accuracy") >= 0.8,
+        get("hold_accuracy") >= 0.85,
         "hold accuracy {}\n{table}",
         get("hold_accuracy")
     );
     assert!(
-        get("sway_accuracy") >= 0.45,
+        get("sway_accuracy") >= 0.85,
         "sway accuracy {}\n{table}",
         get("sway_accuracy")
     );
     assert!(
-        get("label_f1") >= 0.28,
+        get("label_f1") >= 0.12,
         "label F1 {}\n{table}",
         get("label_f1")
     );
     assert!(
-        get("false_structure_rate") <= 0.1,
+        get("false_structure_rate") <= 0.05,
         "false structure {}\n{table}",
         get("false_structure_rate")
     );

@@ -47,8 +47,8 @@ pub fn synth(args: &SynthArgs) -> Result<i32> {
         tilt_deg: args.tilt_deg,
         frames: args.frames,
     };
-    for (k, scenario) in scenarios.iter().enumerate() {
-        let clip = make_clip(*scenario, spec, args.seed.wrapping_add(k as u64 * 7919))?;
+    for scenario in &scenarios {
+        let clip = make_clip(*scenario, spec, args.seed)?;
         let name = scenario.name();
         let mut gt = Vec::new();
         let mut video = if args.stills {

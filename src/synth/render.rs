@@ -164,7 +164,8 @@ pub struct Truth {
     pub lateral_m: f64,
     pub structure_visible: bool,
     pub labels: Vec<[i32; 4]>,
-    /// Which side the truth refers to: the camera-facing side most square to the view.
+    /// Which side the truth refers to: of the camera-facing sides whose top
+    /// edge shows, the one whose edge is closest to the image horizontal (SPEC).
     pub side: &'static str,
     pub hfov_deg: f64,
     pub tilt_deg: f64,
@@ -624,22 +625,25 @@ fn ground_truth(
                 })
             })
             .count();
-        let len = ((e1[0] - e0[0]).powi(2) + (e1[1] - e0[1]).powi(2)).sqrt();
         let a = project(camera, fr, [e0[0], e0[1], 0.0]);
         let b = project(camera, fr, [e1[0], e1[1], 0.0]);
         let px_len = match (a, b) {
             (Some(a), Some(b)) => (a.x - b.x).hypot(a.y - b.y) * inside as f64 / 41.0,
             _ => 0.0,
         };
-        let _ = len;
         if px_len < 0.1 * camera.width {
             continue;
         }
         let square = (-n[0]).atan2(-n[1]);
         let psi = wrap(heading - square);
         let lateral = (mid[0] - fr.cam[0]) * right[0] + (mid[1] - fr.cam[1]) * right[1];
-        if best.map_or(true, |b| psi.abs() < b.0.abs()) {
-            best = Some((psi, name, lateral, px_len));
+        // SPEC: the reference is the top edge closest to the image
+        // horizontal, and psi is relative to its side.
+        let (a, b) = (a.unwrap(), b.unwrap());
+        let tilt = (b.y - a.y).atan2(b.x - a.x).abs();
+        let tilt = tilt.min(std::f64::consts::PI - tilt);
+        if best.map_or(true, |bst| tilt < bst.3) {
+            best = Some((psi, name, lateral, tilt));
         }
     }
     if let Some((psi, name, lateral, _)) = best {
