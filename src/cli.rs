@@ -199,7 +199,7 @@ pub struct AnalysisArgs {
     pub camera_height_m: Option<f64>,
 
     /// A top-edge segment shorter than this fraction of the frame width cannot be the reference line.
-    #[arg(long, default_value_t = 0.1, help_heading = "Guidance")]
+    #[arg(long, default_value_t = 0.15, help_heading = "Guidance")]
     pub reference_min_length: f64,
     /// |yaw correction| below this many degrees is "hold".
     #[arg(long, default_value_t = 1.0, help_heading = "Guidance")]

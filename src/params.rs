@@ -108,7 +108,7 @@ impl Default for Params {
             merge_theta_rad: 0.25,
             merge_rho_px: 40.0,
             refine_lines: true,
-            reference_min_length: 0.1,
+            reference_min_length: 0.15,
             yaw_tolerance_deg: 1.0,
             offset_tolerance: 0.03,
             maneuver_sway_m: 0.85,

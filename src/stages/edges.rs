@@ -15,7 +15,7 @@ pub struct EdgeMap {
     pub edges: Mat,
 }
 
-/// Stretches the 1st..99th percentile of a grey image to 0..255, so that
+/// Stretches the 1st..97th percentile of a grey image to 0..255, so that
 /// Canny's fixed thresholds see a dim, hazy frame as a well-lit one. A
 /// global stretch, unlike CLAHE, does not lift local texture.
 pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
@@ -25,7 +25,7 @@ pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
     Ok(out)
 }
 
-/// The 1st percentile and the gain that maps the 1st..99th percentile
+/// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (at most 4x: a flat frame stays flat rather than
 /// having its noise amplified).
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
@@ -47,7 +47,7 @@ pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
         }
         255.0
     };
-    let (lo, hi) = (percentile(0.01), percentile(0.99));
+    let (lo, hi) = (percentile(0.01), percentile(0.97));
     Ok((lo, 255.0 / (hi - lo).max(64.0)))
 }
 
@@ -71,12 +71,13 @@ pub fn edge_map(
         let mut grey = Mat::default();
         imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
         let mut grey_edges = Mat::default();
-        // Grey holds texture that V - S suppresses: stricter hysteresis.
+        // Grey holds texture that V - S suppresses: less eager hysteresis
+        // than the thesis's (3, 40), which was tuned for V - S.
         imgproc::canny_def(
             &grey,
             &mut grey_edges,
-            params.canny_low.max(15.0),
-            params.canny_high.max(60.0),
+            params.canny_low.max(8.0),
+            params.canny_high.max(35.0),
         )?;
         let mut both = Mat::default();
         core::bitwise_or_def(&canny, &grey_edges, &mut both)?;
