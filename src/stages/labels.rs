@@ -237,12 +237,13 @@ pub fn detect_labels(
 
 /// Joins blobs that are words of one text line: they overlap vertically by
 /// at least half the smaller height and the gap between them is at most
-/// the taller height. The 47 px blur joins letters, not always words.
+/// 2.5 times the taller height (blobs are about the x-height, a space
+/// between words often more). The 47 px blur joins letters, not words.
 pub fn merge_words(mut rects: Vec<Rect>) -> Vec<Rect> {
     let joinable = |a: &Rect, b: &Rect| {
         let overlap = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
         let gap = (a.x.max(b.x) - (a.x + a.width).min(b.x + b.width)).max(0);
-        overlap * 2 >= a.height.min(b.height) && gap <= a.height.max(b.height)
+        overlap * 2 >= a.height.min(b.height) && 2 * gap <= 5 * a.height.max(b.height)
     };
     loop {
         let mut merged = false;
