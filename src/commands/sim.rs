@@ -56,14 +56,12 @@ pub fn sim(args: &SimArgs) -> Result<i32> {
         let height = (standoff * rng.range(0.8, 1.2)).clamp(1.6, 3.6);
         let (psi0, lat0) = (rng.range(-35.0, 35.0), rng.range(-1.5, 1.5));
         // Vehicle state in the module frame: position (a, b) and heading.
-        let start = pose_from(0.0, 0.0, psi0, height);
         let (psi_r, mut heading) = (psi0.to_radians(), psi0);
         let (f, r) = ([psi_r.sin(), psi_r.cos()], [psi_r.cos(), -psi_r.sin()]);
         let mut pos = [
             -(lat0 * r[0] + standoff * f[0]),
             -(lat0 * r[1] + standoff * f[1]),
         ];
-        let _ = start;
         // The pipeline knows the camera's height above the top, as a pilot would.
         params.camera.camera_height_m = Some(height);
         let pipeline = Pipeline::new(params.clone());
