@@ -5,7 +5,6 @@ mod common;
 use common::*;
 use opencv::core::{self, Mat, Scalar};
 use opencv::imgproc;
-use opencv::prelude::*;
 
 /// f = 800 px at 1280 wide.
 fn hfov_800() -> String {

@@ -271,7 +271,6 @@ pub fn merge_words(mut rects: Vec<Rect>) -> Vec<Rect> {
 mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
-    use opencv::prelude::*;
 
     /// Dark top plate lit from one side, with a yellow label carrying text.
     fn plate_scene(with_label: bool) -> Mat {
