@@ -269,9 +269,12 @@ pub struct AnalysisArgs {
     /// Label stage: black-hat responses below this many grey levels are treated as sensor noise.
     #[arg(long, default_value_t = 12.0, help_heading = "Labels")]
     pub label_noise_floor: f64,
-    /// Label stage: black-hat level that counts as text ink (grey levels).
-    #[arg(long, default_value_t = 50.0, help_heading = "Labels")]
+    /// Label stage: Weber contrast (closing - V) / closing, scaled to 0-255, that counts as text ink.
+    #[arg(long, default_value_t = 18.0, help_heading = "Labels")]
     pub label_ink_level: f64,
+    /// Label stage: text regions are where the blurred ink covers at least this fraction.
+    #[arg(long, default_value_t = 0.06, help_heading = "Labels")]
+    pub label_density: f64,
     /// Label stage: least fraction of ink pixels in a box.
     #[arg(long, default_value_t = 0.04, help_heading = "Labels")]
     pub label_min_ink: f64,
@@ -324,6 +327,7 @@ impl AnalysisArgs {
             label_blur_px: self.label_blur_px,
             label_noise_floor: self.label_noise_floor,
             label_ink_level: self.label_ink_level,
+            label_density: self.label_density,
             label_min_ink: self.label_min_ink,
             label_min_area: self.label_min_area,
             label_max_area: self.label_max_area,

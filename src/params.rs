@@ -75,6 +75,9 @@ pub struct Params {
     /// Label stage: a black-hat response of at least this many grey levels
     /// counts as text ink.
     pub label_ink_level: f64,
+    /// Label stage: text regions are where the blurred ink covers at least
+    /// this fraction (the thesis's equalise + Otsu under `thesis_method`).
+    pub label_density: f64,
     /// Label stage: a box must hold at least this fraction of ink pixels.
     pub label_min_ink: f64,
     /// Label box area limits, as fractions of the frame area.
@@ -115,7 +118,8 @@ impl Default for Params {
             label_close_px: 11.0,
             label_blur_px: 47.0,
             label_noise_floor: 12.0,
-            label_ink_level: 50.0,
+            label_ink_level: 18.0,
+            label_density: 0.06,
             label_min_ink: 0.04,
             label_min_area: 0.001,
             label_max_area: 0.12,
@@ -184,6 +188,12 @@ impl Params {
             || self.label_min_aspect > self.label_max_aspect
         {
             return Err("label area/aspect limits: the minimum exceeds the maximum".into());
+        }
+        if !(self.label_density > 0.0 && self.label_density < 1.0) {
+            return Err(format!(
+                "--label-density must be in (0, 1), got {}",
+                self.label_density
+            ));
         }
         if self.hough_max_lines == 0 {
             return Err("--hough-max-lines must be at least 1".into());

@@ -148,23 +148,46 @@ pub fn detect_labels(
         return Ok(Vec::new());
     }
 
-    let mut equalised = Mat::default();
-    imgproc::equalize_hist(&cut, &mut equalised)?;
-    let mut blurred = Mat::default();
-    imgproc::gaussian_blur_def(
-        &equalised,
-        &mut blurred,
-        Size::new(fp.label_blur, fp.label_blur),
-        0.0,
-    )?;
-    let mut otsu = Mat::default();
-    imgproc::threshold(
-        &blurred,
-        &mut otsu,
-        0.0,
-        255.0,
-        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
-    )?;
+    let otsu = if params.thesis_method {
+        let mut equalised = Mat::default();
+        imgproc::equalize_hist(&cut, &mut equalised)?;
+        let mut blurred = Mat::default();
+        imgproc::gaussian_blur_def(
+            &equalised,
+            &mut blurred,
+            Size::new(fp.label_blur, fp.label_blur),
+            0.0,
+        )?;
+        let mut otsu = Mat::default();
+        imgproc::threshold(
+            &blurred,
+            &mut otsu,
+            0.0,
+            255.0,
+            imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+        )?;
+        otsu
+    } else {
+        // Departure: one global Otsu threshold keeps only the plates of the
+        // strongest contrast in the frame. The density of ink, blurred by
+        // the same kernel, marks each text region on its own.
+        let mut density = Mat::default();
+        imgproc::gaussian_blur_def(
+            &ink,
+            &mut density,
+            Size::new(fp.label_blur, fp.label_blur),
+            0.0,
+        )?;
+        let mut dense = Mat::default();
+        imgproc::threshold(
+            &density,
+            &mut dense,
+            params.label_density * 255.0,
+            255.0,
+            imgproc::THRESH_BINARY,
+        )?;
+        dense
+    };
     let mut blobs = Mat::default();
     core::bitwise_and_def(&otsu, keep_mask, &mut blobs)?;
 
