@@ -270,7 +270,7 @@ pub struct AnalysisArgs {
     #[arg(long, default_value_t = 12.0, help_heading = "Labels")]
     pub label_noise_floor: f64,
     /// Label stage: Weber contrast (closing - V) / closing, scaled to 0-255, that counts as text ink.
-    #[arg(long, default_value_t = 18.0, help_heading = "Labels")]
+    #[arg(long, default_value_t = 35.0, help_heading = "Labels")]
     pub label_ink_level: f64,
     /// Label stage: text regions are where the blurred ink covers at least this fraction.
     #[arg(long, default_value_t = 0.06, help_heading = "Labels")]

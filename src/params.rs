@@ -118,7 +118,7 @@ impl Default for Params {
             label_close_px: 11.0,
             label_blur_px: 47.0,
             label_noise_floor: 12.0,
-            label_ink_level: 18.0,
+            label_ink_level: 35.0,
             label_density: 0.06,
             label_min_ink: 0.04,
             label_min_area: 0.001,

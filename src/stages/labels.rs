@@ -143,6 +143,10 @@ pub fn detect_labels(
         255.0,
         imgproc::THRESH_BINARY,
     )?;
+    if !params.thesis_method {
+        // Strokes are connected; sensor-noise specks above the level are not.
+        ink = super::interference::drop_isolated_pixels(&ink)?;
+    }
     if core::count_non_zero(&ink)? == 0 {
         // Equalising and Otsu would turn pure noise into blobs.
         return Ok(Vec::new());
