@@ -96,12 +96,9 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
     Ok(keep)
 }
 
-pub fn detect_labels(
-    pre: &Preprocessed,
-    keep_mask: &Mat,
-    params: &Params,
-    fp: &FrameParams,
-) -> Result<Vec<LabelBox>> {
+/// The thesis's shadow model: the closing of the grey image, and the
+/// closing minus V (dark strokes on light plates).
+pub fn shadow_model(pre: &Preprocessed, fp: &FrameParams) -> Result<(Mat, Mat)> {
     let kernel = imgproc::get_structuring_element_def(
         imgproc::MORPH_RECT,
         Size::new(fp.label_close, fp.label_close),
@@ -110,6 +107,16 @@ pub fn detect_labels(
     imgproc::morphology_ex_def(&pre.gray, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
     let mut shadowless = Mat::default();
     core::subtract_def(&closed, &pre.v, &mut shadowless)?;
+    Ok((closed, shadowless))
+}
+
+pub fn detect_labels(
+    pre: &Preprocessed,
+    keep_mask: &Mat,
+    params: &Params,
+    fp: &FrameParams,
+) -> Result<Vec<LabelBox>> {
+    let (closed, shadowless) = shadow_model(pre, fp)?;
     // Departure: the black-hat scales with the light on the plate. As a
     // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
     // reads as it does on a bright one; the floor of 40 grey levels keeps
