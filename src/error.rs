@@ -72,6 +72,23 @@ pub fn usage_error(message: impl Into<String>) -> anyhow::Error {
     .into()
 }
 
+/// Checks that `path` is a non-empty, openable file before a decoder sees
+/// it, so the user gets a plain reason; `what` names the expected kind
+/// ("video file", "image").
+pub fn check_input_file(path: &std::path::Path, what: &str) -> anyhow::Result<()> {
+    let shown = path.display();
+    let meta =
+        std::fs::metadata(path).map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
+    if meta.is_dir() {
+        return Err(input_error(format!("{shown} is a directory, not a {what}")));
+    }
+    if meta.len() == 0 {
+        return Err(input_error(format!("{shown} is empty")));
+    }
+    std::fs::File::open(path).map_err(|e| input_error(format!("cannot open {shown}: {e}")))?;
+    Ok(())
+}
+
 /// The exit code for an error chain: the first [`UserError`] in it decides.
 pub fn exit_code_of(err: &anyhow::Error) -> i32 {
     err.chain()

@@ -148,6 +148,24 @@ impl Line {
     }
 }
 
+/// Axis-aligned box `(x0, y0, x1, y1)` of points, and the same clipped to
+/// a `width x height` frame (`None` when nothing of it is inside).
+pub fn bounding_box(
+    points: &[Point],
+    width: f64,
+    height: f64,
+) -> ((f64, f64, f64, f64), Option<(f64, f64, f64, f64)>) {
+    let (x0, y0) = points
+        .iter()
+        .fold((f64::MAX, f64::MAX), |m, p| (m.0.min(p.x), m.1.min(p.y)));
+    let (x1, y1) = points
+        .iter()
+        .fold((f64::MIN, f64::MIN), |m, p| (m.0.max(p.x), m.1.max(p.y)));
+    let (cx0, cy0, cx1, cy1) = (x0.max(0.0), y0.max(0.0), x1.min(width), y1.min(height));
+    let clipped = (cx1 > cx0 && cy1 > cy0).then_some((cx0, cy0, cx1, cy1));
+    ((x0, y0, x1, y1), clipped)
+}
+
 /// Smallest angle between two undirected orientations in `[0, pi)`.
 pub fn orientation_difference(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(PI);
@@ -318,6 +336,15 @@ mod tests {
         assert!((a.x - 100.0).abs() < 1e-9 && (b.x - 100.0).abs() < 1e-9);
         assert!(((a.y - b.y).abs() - 480.0).abs() < 1e-9);
         assert!(Line::new(1000.0, 0.0).clip(640.0, 480.0).is_none());
+    }
+
+    #[test]
+    fn bounding_box_clips_to_the_frame() {
+        let pts = [Point::new(-10.0, 5.0), Point::new(50.0, 40.0)];
+        let (full, clipped) = bounding_box(&pts, 30.0, 100.0);
+        assert_eq!(full, (-10.0, 5.0, 50.0, 40.0));
+        assert_eq!(clipped, Some((0.0, 5.0, 30.0, 40.0)));
+        assert_eq!(bounding_box(&pts, 30.0, 4.0).1, None);
     }
 
     #[test]

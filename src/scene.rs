@@ -2,7 +2,7 @@
 //! clip and the tests. The camera follows SPEC section 1; the vehicle
 //! frame is (right, forward, up) with the camera at its origin.
 
-use crate::geometry::{Camera, Point as P};
+use crate::geometry::{bounding_box, Camera, Point as P};
 use anyhow::Result;
 use opencv::core::{self, Mat, Point, Point2f, Scalar, Size, Vector};
 use opencv::imgproc;
@@ -324,15 +324,7 @@ pub fn render(spec: &SceneSpec) -> Result<(Mat, SceneTruth)> {
                 Scalar::all(0.0),
             )?;
             warped.copy_to_masked(&mut img, &mask)?;
-            let (x0, y0) = pts
-                .iter()
-                .fold((f64::MAX, f64::MAX), |m, p| (m.0.min(p.x), m.1.min(p.y)));
-            let (x1, y1) = pts
-                .iter()
-                .fold((f64::MIN, f64::MIN), |m, p| (m.0.max(p.x), m.1.max(p.y)));
-            let (cx0, cy0) = (x0.max(0.0), y0.max(0.0));
-            let (cx1, cy1) = (x1.min(w as f64), y1.min(h as f64));
-            if cx1 > cx0 && cy1 > cy0 {
+            if let (_, Some((cx0, cy0, cx1, cy1))) = bounding_box(&pts, w as f64, h as f64) {
                 labels.push([
                     cx0 as i32,
                     cy0 as i32,

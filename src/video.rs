@@ -1,6 +1,6 @@
 //! Video input (OpenCV's FFmpeg backend) and the annotated-video writer.
 
-use crate::error::{input_error, output_error};
+use crate::error::{check_input_file, input_error, output_error};
 use anyhow::{Context, Result};
 use opencv::core::{Mat, Size};
 use opencv::prelude::*;
@@ -56,18 +56,7 @@ fn fourcc_to_string(v: f64) -> String {
 impl VideoSource {
     pub fn open(path: &Path) -> Result<Self> {
         let shown = path.display();
-        let meta = std::fs::metadata(path)
-            .map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
-        if meta.is_dir() {
-            return Err(input_error(format!(
-                "{shown} is a directory, not a video file"
-            )));
-        }
-        if meta.len() == 0 {
-            return Err(input_error(format!("{shown} is empty")));
-        }
-        // Fail early with a clear message rather than inside FFmpeg.
-        std::fs::File::open(path).map_err(|e| input_error(format!("cannot open {shown}: {e}")))?;
+        check_input_file(path, "video file")?;
         let mut cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_FFMPEG)
             .map_err(|e| input_error(format!("cannot open {shown} as video: {}", e.message)))?;
         if !cap.is_opened().unwrap_or(false) {

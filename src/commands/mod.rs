@@ -11,7 +11,7 @@ use opencv::imgcodecs;
 use opencv::imgproc;
 use opencv::prelude::*;
 use rovvision::annotate;
-use rovvision::error::{exit, input_error, usage_error};
+use rovvision::error::{check_input_file, exit, input_error, usage_error};
 use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
@@ -43,14 +43,7 @@ pub fn frame(args: &FrameArgs) -> Result<i32> {
     let params = validated(args.analysis.params())?;
     let path = &args.image;
     let shown = path.display();
-    let meta =
-        std::fs::metadata(path).map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
-    if meta.is_dir() {
-        return Err(input_error(format!("{shown} is a directory, not an image")));
-    }
-    if meta.len() == 0 {
-        return Err(input_error(format!("{shown} is empty")));
-    }
+    check_input_file(path, "image")?;
     let raw = imgcodecs::imread(path.as_os_str(), imgcodecs::IMREAD_UNCHANGED)
         .map_err(|e| input_error(format!("cannot decode {shown}: {}", e.message)))?;
     if raw.empty() {

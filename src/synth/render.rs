@@ -7,7 +7,7 @@
 //! `geometry::Camera`.
 
 use super::noise::{fbm, value_noise, Rng};
-use crate::geometry::{Camera, Point};
+use crate::geometry::{bounding_box, Camera, Point};
 use anyhow::Result;
 use opencv::core::{self, Mat, Point as CvPoint, Scalar, Size, Vec3b};
 use opencv::imgproc;
@@ -664,22 +664,11 @@ fn ground_truth(
             .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
             .collect();
         let Some(pts) = pts else { continue };
-        let (x0, y0) = pts
-            .iter()
-            .fold((f64::MAX, f64::MAX), |m, p| (m.0.min(p.x), m.1.min(p.y)));
-        let (x1, y1) = pts
-            .iter()
-            .fold((f64::MIN, f64::MIN), |m, p| (m.0.max(p.x), m.1.max(p.y)));
+        let ((x0, y0, x1, y1), clipped) = bounding_box(&pts, camera.width, camera.height);
         let full = (x1 - x0) * (y1 - y0);
-        let (cx0, cy0, cx1, cy1) = (
-            x0.max(0.0),
-            y0.max(0.0),
-            x1.min(camera.width),
-            y1.min(camera.height),
-        );
-        if cx1 <= cx0 || cy1 <= cy0 || full <= 0.0 {
+        let Some((cx0, cy0, cx1, cy1)) = clipped else {
             continue;
-        }
+        };
         if (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full {
             truth.labels.push([
                 cx0.round() as i32,
