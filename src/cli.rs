@@ -36,6 +36,27 @@ pub enum Command {
     Eval(EvalArgs),
     /// Closed-loop trial: a simulated vehicle follows the suggestions on rendered frames.
     Sim(SimArgs),
+    /// Benchmark: decode-only frames/s against guide's, per-stage times, CPU per frame, peak memory.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Video to measure (H.264 as dive recorders write it).
+    pub video: PathBuf,
+    /// Frames per pass (0 = the whole video).
+    #[arg(long, default_value_t = 0)]
+    pub frames: u64,
+    /// Also run the full-resolution pipeline on one thread (`--analysis-height 0 --threads 1`), for the speed-up.
+    #[arg(long)]
+    pub baseline: bool,
+    /// Also write the figures as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub workers: WorkerArgs,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
 }
 
 #[derive(Args, Debug)]
@@ -147,7 +168,24 @@ pub struct GuideArgs {
     #[arg(long, short)]
     pub quiet: bool,
     #[command(flatten)]
+    pub workers: WorkerArgs,
+    #[command(flatten)]
     pub analysis: AnalysisArgs,
+}
+
+/// How many frames are analysed at once.
+#[derive(Args, Debug, Clone)]
+pub struct WorkerArgs {
+    /// Analysis worker threads; frames are decoded on one more thread and results written in frame order, identical for any count. Default: the number of CPU cores.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=256), help_heading = "Performance")]
+    pub threads: Option<u64>,
+}
+
+impl WorkerArgs {
+    pub fn threads(&self) -> usize {
+        self.threads
+            .map_or_else(rovvision::runner::default_threads, |n| n as usize)
+    }
 }
 
 #[derive(Args, Debug)]
@@ -217,6 +255,9 @@ pub struct AnalysisArgs {
     /// Use pixel sizes as given instead of scaling them with the frame height.
     #[arg(long, help_heading = "Lines")]
     pub no_scale: bool,
+    /// Analyse frames taller than this many rows downscaled to it (results are given in full-resolution pixels); 0 = native resolution, the full-resolution pipeline.
+    #[arg(long, value_name = "ROWS", default_value_t = rovvision::params::DEFAULT_ANALYSIS_HEIGHT, help_heading = "Performance")]
+    pub analysis_height: u32,
     /// Interference mask threshold on (S-H)+(V-S).
     #[arg(long, default_value_t = 200.0, help_heading = "Lines")]
     pub mask_threshold: f64,
@@ -334,6 +375,7 @@ impl AnalysisArgs {
             label_min_aspect: self.label_min_aspect,
             label_max_aspect: self.label_max_aspect,
             overlay_band: self.overlay_band,
+            analysis_height: self.analysis_height,
         };
         if self.thesis_method {
             p.thesis()

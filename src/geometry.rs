@@ -24,6 +24,38 @@ impl Point {
     }
 }
 
+/// Maps pixel coordinates of a resized image back to the original: x
+/// scaled by `kx`, y by `ky` (they differ slightly when the resized width
+/// was rounded).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelScale {
+    pub kx: f64,
+    pub ky: f64,
+}
+
+impl PixelScale {
+    /// From an image of `from` (w, h) pixels to one of `to` pixels.
+    pub fn between(from: (u32, u32), to: (u32, u32)) -> Self {
+        PixelScale {
+            kx: to.0 as f64 / from.0.max(1) as f64,
+            ky: to.1 as f64 / from.1.max(1) as f64,
+        }
+    }
+
+    pub fn point(&self, p: Point) -> Point {
+        Point::new(p.x * self.kx, p.y * self.ky)
+    }
+
+    /// The same line in the other image: `x cos + y sin = rho` becomes
+    /// `X cos/kx + Y sin/ky = rho`, renormalised.
+    pub fn line(&self, l: &Line) -> Line {
+        let (c, s) = l.normal();
+        let (nx, ny) = (c / self.kx, s / self.ky);
+        let n = nx.hypot(ny);
+        Line::new(l.rho / n, ny.atan2(nx))
+    }
+}
+
 /// A line `x cos(theta) + y sin(theta) = rho`, kept normalised to
 /// `rho >= 0`, `theta in [0, 2 pi)` (SPEC section 2).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -264,6 +296,22 @@ mod tests {
         // f = 800 px at 1280 wide: hfov = 2 atan(640 / 800).
         let hfov = 2.0 * (640.0f64 / 800.0).atan().to_degrees();
         Camera::from_hfov(1280, 720, hfov, 45.0)
+    }
+
+    #[test]
+    fn pixel_scale_keeps_points_on_their_line() {
+        let k = PixelScale::between((639, 360), (1920, 1080));
+        let (a, b) = (Point::new(10.0, 300.0), Point::new(600.0, 40.0));
+        let small = Line::through(a, b);
+        let big = k.line(&small);
+        for p in [a, b, a.midpoint(b)] {
+            let q = k.point(p);
+            assert!(big.signed_distance(q).abs() < 1e-9, "{q:?} off {big:?}");
+        }
+        // A uniform scale keeps the angle and scales rho.
+        let u = PixelScale::between((640, 360), (1920, 1080));
+        let l = u.line(&Line::new(100.0, 1.0));
+        assert!((l.theta - 1.0).abs() < 1e-12 && (l.rho - 300.0).abs() < 1e-9);
     }
 
     #[test]

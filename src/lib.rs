@@ -14,6 +14,8 @@ pub mod output;
 pub mod params;
 pub mod pipeline;
 pub mod report;
+pub mod resources;
+pub mod runner;
 pub mod scene;
 pub mod stages;
 pub mod synth;

@@ -20,6 +20,7 @@ fn main() {
         Command::Synth(args) => commands::synth::synth(args),
         Command::Eval(args) => commands::eval::eval(args),
         Command::Sim(args) => commands::sim::sim(args),
+        Command::Bench(args) => commands::bench::bench(args),
     };
     let code = match result {
         Ok(code) => code,

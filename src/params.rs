@@ -89,7 +89,15 @@ pub struct Params {
     /// Overlay text is looked for in bands this fraction of the height at
     /// the top and bottom of the frame.
     pub overlay_band: f64,
+    /// Frames taller than this are analysed downscaled to this height and
+    /// the results mapped back to full-resolution pixels; 0 = analyse at
+    /// the native resolution.
+    pub analysis_height: u32,
 }
+
+/// Default analysis height, chosen from the issue-4 measurements (README,
+/// "Performance"): the eval metrics at 540 rows match full resolution.
+pub const DEFAULT_ANALYSIS_HEIGHT: u32 = 540;
 
 impl Default for Params {
     fn default() -> Self {
@@ -126,6 +134,7 @@ impl Default for Params {
             label_min_aspect: 1.2,
             label_max_aspect: 10.0,
             overlay_band: 0.12,
+            analysis_height: DEFAULT_ANALYSIS_HEIGHT,
         }
     }
 }
@@ -195,6 +204,12 @@ impl Params {
                 self.label_density
             ));
         }
+        if self.analysis_height != 0 && self.analysis_height < 64 {
+            return Err(format!(
+                "--analysis-height must be 0 (native) or at least 64, got {}",
+                self.analysis_height
+            ));
+        }
         if self.hough_max_lines == 0 {
             return Err("--hough-max-lines must be at least 1".into());
         }
@@ -208,6 +223,19 @@ impl Params {
         self.grey_edges = false;
         self.label_noise_floor = 0.0;
         self
+    }
+
+    /// Size a frame of `width` x `height` is analysed at: the native size,
+    /// or scaled to `analysis_height` rows keeping the aspect ratio.
+    pub fn analysis_size(&self, width: u32, height: u32) -> (u32, u32) {
+        let target = self.analysis_height;
+        if target == 0 || height <= target {
+            return (width, height);
+        }
+        let w = (width as f64 * target as f64 / height as f64)
+            .round()
+            .max(1.0) as u32;
+        (w, target)
     }
 
     /// Pixel sizes for a frame of the given height.

@@ -1,6 +1,6 @@
 //! The per-frame pipeline: chains the stages and yields one analysis.
 
-use crate::geometry::{Camera, Point};
+use crate::geometry::{Camera, PixelScale, Point};
 use crate::params::Params;
 use crate::stages::classify::classify;
 use crate::stages::edges::edge_map;
@@ -18,6 +18,7 @@ use crate::stages::translation::{estimate_translation, extend_to_corners, Transl
 use crate::stages::vanishing::{least_squares_intersection, robust_intersection, AnchoredLine};
 use anyhow::Result;
 use opencv::core::Mat;
+use opencv::imgproc;
 use opencv::prelude::*;
 use std::time::Instant;
 
@@ -78,6 +79,44 @@ impl StageTimings {
 }
 
 impl FrameAnalysis {
+    /// The same analysis in the pixels of an image `k` times the size.
+    fn rescaled(mut self, k: PixelScale, params: &Params) -> Self {
+        let width = (self.width as f64 * k.kx).round() as u32;
+        let height = (self.height as f64 * k.ky).round() as u32;
+        let segment = |s: &mut Segment| {
+            s.line = k.line(&s.line);
+            s.start = k.point(s.start);
+            s.end = k.point(s.end);
+        };
+        for l in &mut self.lines {
+            segment(&mut l.segment);
+        }
+        if let Some(r) = &mut self.rotation {
+            segment(&mut r.reference.segment);
+        }
+        self.vanishing_point = self.vanishing_point.map(|p| k.point(p));
+        if let Some(t) = &mut self.translation {
+            t.target = k.point(t.target);
+            t.offset_px *= k.kx;
+        }
+        for b in &mut self.labels {
+            let x0 = (b.x as f64 * k.kx).round() as i32;
+            let y0 = (b.y as f64 * k.ky).round() as i32;
+            let x1 = (((b.x + b.w) as f64 * k.kx).round() as i32).min(width as i32);
+            let y1 = (((b.y + b.h) as f64 * k.ky).round() as i32).min(height as i32);
+            (b.x, b.y, b.w, b.h) = (x0, y0, (x1 - x0).max(1), (y1 - y0).max(1));
+        }
+        self.camera = Camera::from_hfov(
+            width,
+            height,
+            params.camera.hfov_deg,
+            params.camera.tilt_deg,
+        );
+        self.width = width;
+        self.height = height;
+        self
+    }
+
     pub fn by_class(&self) -> [usize; 6] {
         let mut counts = [0; 6];
         for l in &self.lines {
@@ -101,9 +140,11 @@ impl Pipeline {
         &self.params
     }
 
-    /// Analyses one image of any size, depth and channel count.
+    /// Analyses one image of any size, depth and channel count. Frames
+    /// taller than the analysis height are analysed downscaled; every
+    /// pixel quantity in the result is in the input's pixels.
     pub fn analyze(&self, image: &Mat) -> Result<FrameAnalysis> {
-        let p = &self.params;
+        let started = Instant::now();
         let converted;
         let bgr = if image.typ() == opencv::core::CV_8UC3 {
             image
@@ -111,8 +152,32 @@ impl Pipeline {
             converted = to_bgr8(image)?;
             &converted
         };
+        let full = (bgr.cols() as u32, bgr.rows() as u32);
+        let small = self.params.analysis_size(full.0, full.1);
+        if small == full {
+            return self.analyze_native(bgr, started);
+        }
+        let mut resized = Mat::default();
+        // Area averaging: every source pixel counts, so thin edges fade
+        // rather than alias away.
+        imgproc::resize(
+            bgr,
+            &mut resized,
+            opencv::core::Size::new(small.0 as i32, small.1 as i32),
+            0.0,
+            0.0,
+            imgproc::INTER_AREA,
+        )?;
+        let a = self.analyze_native(&resized, started)?;
+        Ok(a.rescaled(PixelScale::between(small, full), &self.params))
+    }
+
+    /// The stages at the image's own resolution; `started` is when the
+    /// frame's work began (conversions count as preprocessing).
+    fn analyze_native(&self, bgr: &Mat, started: Instant) -> Result<FrameAnalysis> {
+        let p = &self.params;
         let mut t = StageTimings::default();
-        let mut clock = Instant::now();
+        let mut clock = started;
         let mut lap = |slot: &mut f64| {
             let now = Instant::now();
             *slot = (now - clock).as_secs_f64();

@@ -1,5 +1,6 @@
 //! The subcommands: options in, files and exit codes out.
 
+pub mod bench;
 pub mod eval;
 pub mod sim;
 pub mod synth;
@@ -16,6 +17,7 @@ use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
+use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions, StopFlag};
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
 use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
@@ -24,6 +26,9 @@ use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Set to stop decoding (interruption); frames in flight still finish.
+pub static STOP: StopFlag = StopFlag::new(false);
 
 fn validated(params: Params) -> Result<Params> {
     params.validate().map_err(usage_error)?;
@@ -157,63 +162,45 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     };
     let pipeline = Pipeline::new(params.clone());
     let progress = !args.quiet && std::io::stderr().is_terminal();
+    let threads = args.workers.threads();
+    configure_opencv_threads(threads)?;
+    let run_opts = RunOptions {
+        threads,
+        stride: args.stride,
+        start_ms: args.start.map(|s| s * 1000.0),
+        end_ms: args.end.map(|s| s * 1000.0),
+        max_frames: None,
+    };
 
     let mut counts: BTreeMap<&'static str, u64> =
         Suggestion::ALL.iter().map(|s| (s.as_str(), 0)).collect();
-    let (mut decoded, mut analysed, mut failed, mut considered) = (0u64, 0u64, 0u64, 0u64);
+    let (mut analysed, mut failed) = (0u64, 0u64);
     let mut frames_written = Vec::new();
-    let mut last_index = None;
     let mut first_error: Option<String> = None;
-    let mut frame = Mat::default();
     let mut last_progress = Instant::now();
-    let start_ms = args.start.map(|s| s * 1000.0);
-    let end_ms = args.end.map(|s| s * 1000.0);
-    let mut reached_end = false;
     let mut stage_sum = [0.0f64; 7];
 
-    while let Some(pos) = source.next_frame() {
-        decoded += 1;
-        last_index = Some(pos.index);
-        if let Some(end) = end_ms {
-            if pos.pts_ms > end {
-                reached_end = true;
-                break;
-            }
-        }
-        if start_ms.is_some_and(|s| pos.pts_ms < s) {
-            continue;
-        }
-        let take = considered % args.stride == 0;
-        considered += 1;
-        if !take {
-            continue;
-        }
-        let result = (|| -> Result<_> {
-            if !source.retrieve(&mut frame)? {
-                anyhow::bail!("frame {} could not be decoded", pos.index);
-            }
-            let analysis = pipeline.analyze(&frame)?;
-            Ok(analysis)
-        })();
-        let analysis = match result {
+    let stats = run_frames(&mut source, &pipeline, &run_opts, &STOP, |result| {
+        let pos = result.pos;
+        let analysis = match &result.analysis {
             Ok(a) => a,
             Err(e) => {
                 failed += 1;
-                first_error.get_or_insert_with(|| format!("frame {}: {e:#}", pos.index));
-                continue;
+                first_error.get_or_insert_with(|| format!("frame {}: {e}", pos.index));
+                return Ok(());
             }
         };
         for (acc, v) in stage_sum.iter_mut().zip(analysis.timings.values()) {
             *acc += v;
         }
-        let line = GuidanceLine::new(pos.index, pos.pts_ms, &analysis);
+        let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
         jsonl.write(&line)?;
         *counts.entry(analysis.suggestion.as_str()).or_default() += 1;
         let want_png = args.png_every > 0 && analysed % args.png_every == 0;
         if want_png || video.is_some() {
-            let mut canvas = to_bgr8(&frame)?;
+            let mut canvas = to_bgr8(&result.frame)?;
             let caption = format!("frame {}  {:.2} s", pos.index, pos.pts_ms / 1000.0);
-            annotate::draw(&mut canvas, &analysis, &caption)?;
+            annotate::draw(&mut canvas, analysis, &caption)?;
             if want_png {
                 let path = out.frame_png(pos.index);
                 output::write_png(&path, &canvas)?;
@@ -242,7 +229,8 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             let fps = analysed as f64 / started.elapsed().as_secs_f64();
             eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
         }
-    }
+        Ok(())
+    })?;
     if progress {
         eprintln!();
     }
@@ -250,6 +238,9 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     if let Some(v) = video {
         v.finish()?;
     }
+    let decoded = stats.decoded;
+    let reached_end = stats.reached_end;
+    let last_index = stats.last_index;
 
     let mut reasons = Vec::new();
     if failed > 0 {

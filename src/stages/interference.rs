@@ -129,17 +129,23 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
             fp.mask_dilate - join + 1,
         )
     };
-    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(rest, rest))?;
-    let mut mask = Mat::default();
-    imgproc::dilate(
-        &joined,
-        &mut mask,
-        &kernel,
-        Point::new(-1, -1),
-        1,
-        core::BORDER_CONSTANT,
-        Scalar::all(0.0),
-    )?;
+    let mut mask = if params.thesis_method {
+        let kernel =
+            imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(rest, rest))?;
+        let mut mask = Mat::default();
+        imgproc::dilate(
+            &joined,
+            &mut mask,
+            &kernel,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            Scalar::all(0.0),
+        )?;
+        mask
+    } else {
+        super::filters::dilate_square_coarse(&joined, rest)?
+    };
     paint_border(&mut mask, fp.border)?;
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;

@@ -182,13 +182,9 @@ pub fn detect_labels(
         // Departure: one global Otsu threshold keeps only the plates of the
         // strongest contrast in the frame. The density of ink, blurred by
         // the same kernel, marks each text region on its own.
-        let mut density = Mat::default();
-        imgproc::gaussian_blur_def(
-            &ink,
-            &mut density,
-            Size::new(fp.label_blur, fp.label_blur),
-            0.0,
-        )?;
+        // On a pyramid level: the kernel is the stage's largest, and it
+        // only needs to mark regions.
+        let density = super::filters::gaussian_blur_coarse(&ink, fp.label_blur)?;
         let mut dense = Mat::default();
         imgproc::threshold(
             &density,

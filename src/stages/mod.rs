@@ -3,6 +3,7 @@
 
 pub mod classify;
 pub mod edges;
+pub mod filters;
 pub mod hough;
 pub mod interference;
 pub mod labels;

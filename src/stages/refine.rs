@@ -89,10 +89,13 @@ fn longest_run(
     tol: f64,
     observed: &dyn Fn(Point) -> bool,
 ) -> Vec<Point> {
+    // The normal once per line, not per pixel: this loop sees every edge
+    // pixel near every merged line.
+    let (c, s) = line.normal();
     let mut near: Vec<(f64, Point)> = edges
         .iter()
-        .filter(|p| line.signed_distance(**p).abs() <= tol)
-        .map(|p| (line.along(*p), *p))
+        .filter(|p| (p.x * c + p.y * s - line.rho).abs() <= tol)
+        .map(|p| (p.y * c - p.x * s, *p))
         .collect();
     near.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (mut best, mut best_len) = ((0, 0), 0);
@@ -110,6 +113,18 @@ fn longest_run(
         }
     }
     near[best.0..best.1].iter().map(|e| e.1).collect()
+}
+
+/// Edge pixels that any pass of [`refine`] can use: those within `band`
+/// of the input line. The fits stay within a few pixels of the run they
+/// were fitted to, so one scan of all pixels per line is enough.
+fn candidates(line: &Line, edges: &[Point], band: f64) -> Vec<Point> {
+    let (c, s) = line.normal();
+    edges
+        .iter()
+        .filter(|p| (p.x * c + p.y * s - line.rho).abs() <= band)
+        .copied()
+        .collect()
 }
 
 /// Refines one line; falls back to the line clipped to the image.
@@ -137,6 +152,11 @@ pub fn refine(
     // tighter: each fit reaches further along the edge than the last.
     let mut current = *line;
     let mut run = Vec::new();
+    // A 2-degree turn moves the line by up to ~35 px per 1000 px of
+    // length; the band also covers that, so the subset loses nothing the
+    // passes would have used on frames up to ~2000 px.
+    let band = cfg.tolerance_px * 4.0 + width.hypot(height) * cfg.max_turn_rad.tan();
+    let edges = &candidates(line, edges, band)[..];
     for tol in [
         cfg.tolerance_px * 2.0,
         cfg.tolerance_px * 1.5,

@@ -1,0 +1,208 @@
+//! Large filters computed on a pyramid level: the same result to within a
+//! pixel or two at the edges of regions, at a fraction of the cost. The
+//! label stage's 47 px density blur and the line mask's 80 px dilation are
+//! the largest kernels of the pipeline; both only mark coarse regions.
+
+use anyhow::Result;
+use opencv::core::{self, Mat, Point, Scalar, Size};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// Sigma OpenCV derives for a Gaussian kernel of `ksize` with sigma 0.
+pub fn gaussian_sigma(ksize: i32) -> f64 {
+    0.3 * ((ksize as f64 - 1.0) * 0.5 - 1.0) + 0.8
+}
+
+/// Downscale factor that keeps at least ~2 px of sigma on the coarse level.
+fn factor_for_sigma(sigma: f64) -> i32 {
+    match sigma {
+        s if s >= 8.0 => 4,
+        s if s >= 4.0 => 2,
+        _ => 1,
+    }
+}
+
+fn odd_at_least_3(v: f64) -> i32 {
+    let n = (v.round() as i32).max(3);
+    if n % 2 == 0 {
+        n + 1
+    } else {
+        n
+    }
+}
+
+/// A Gaussian blur of `ksize` (OpenCV's sigma for it) of an 8-bit image:
+/// area-averaged down by 2 or 4, blurred there with the scaled sigma,
+/// brought back up bilinearly. The mean is linear, so the coarse blur is
+/// the full blur sampled, up to the interpolation.
+pub fn gaussian_blur_coarse(src: &Mat, ksize: i32) -> Result<Mat> {
+    let sigma = gaussian_sigma(ksize);
+    let f = factor_for_sigma(sigma);
+    let mut out = Mat::default();
+    if f == 1 || src.cols() < 4 * f || src.rows() < 4 * f {
+        imgproc::gaussian_blur_def(src, &mut out, Size::new(ksize, ksize), 0.0)?;
+        return Ok(out);
+    }
+    let small_size = Size::new((src.cols() + f - 1) / f, (src.rows() + f - 1) / f);
+    let mut small = Mat::default();
+    imgproc::resize(src, &mut small, small_size, 0.0, 0.0, imgproc::INTER_AREA)?;
+    let s = sigma / f as f64;
+    let k = odd_at_least_3(6.0 * s + 1.0);
+    let mut blurred = Mat::default();
+    imgproc::gaussian_blur(
+        &small,
+        &mut blurred,
+        Size::new(k, k),
+        s,
+        s,
+        core::BORDER_DEFAULT,
+    )?;
+    imgproc::resize(
+        &blurred,
+        &mut out,
+        src.size()?,
+        0.0,
+        0.0,
+        imgproc::INTER_LINEAR,
+    )?;
+    Ok(out)
+}
+
+/// Dilation of a binary mask by a `k` x `k` square, computed on a level
+/// `f` times smaller when `k` is large: max-pooled down, dilated by
+/// `ceil(k / f)`, brought back up by nearest neighbour. The result covers
+/// the exact dilation and exceeds it by less than `f` px per side (masks
+/// only ever need to cover).
+pub fn dilate_square_coarse(src: &Mat, k: i32) -> Result<Mat> {
+    let mut out = Mat::default();
+    // The coarse result exceeds the exact one by up to 2 (f - 1) px per
+    // side: f = 2 keeps that within what the mask's margin absorbs.
+    let f = if k >= 24 { 2 } else { 1 };
+    if f == 1 || src.cols() < 4 * f || src.rows() < 4 * f {
+        let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(k, k))?;
+        imgproc::dilate(
+            src,
+            &mut out,
+            &kernel,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            Scalar::all(0.0),
+        )?;
+        return Ok(out);
+    }
+    // Max-pool: any set pixel in an f x f cell sets the coarse cell. The
+    // area mean of a 0/255 mask is non-zero exactly then.
+    let small_size = Size::new((src.cols() + f - 1) / f, (src.rows() + f - 1) / f);
+    let mut mean = Mat::default();
+    imgproc::resize(src, &mut mean, small_size, 0.0, 0.0, imgproc::INTER_AREA)?;
+    let mut pooled = Mat::default();
+    imgproc::threshold(&mean, &mut pooled, 0.0, 255.0, imgproc::THRESH_BINARY)?;
+    // A pixel's k-square reaches r = k / 2 px (rounded up, for even k's
+    // off-centre anchor) beyond it; the coarse square must reach r px from
+    // every pixel of the cell: ceil(r / f) cells.
+    let r = k / 2;
+    let kc = 2 * ((r + f - 1) / f) + 1;
+    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(kc, kc))?;
+    let mut dilated = Mat::default();
+    imgproc::dilate(
+        &pooled,
+        &mut dilated,
+        &kernel,
+        Point::new(-1, -1),
+        1,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    imgproc::resize(
+        &dilated,
+        &mut out,
+        src.size()?,
+        0.0,
+        0.0,
+        imgproc::INTER_NEAREST,
+    )?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::core::Rect;
+
+    fn blobs(w: i32, h: i32) -> Mat {
+        let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for (x, y, rw, rh) in [
+            (50, 40, 3, 3),
+            (300, 200, 40, 6),
+            (600, 300, 1, 1),
+            (5, 5, 2, 2),
+        ] {
+            imgproc::rectangle(
+                &mut m,
+                Rect::new(x, y, rw, rh),
+                Scalar::all(255.0),
+                imgproc::FILLED,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        m
+    }
+
+    fn exact_dilate(src: &Mat, k: i32) -> Mat {
+        let kernel =
+            imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(k, k)).unwrap();
+        let mut out = Mat::default();
+        imgproc::dilate(
+            src,
+            &mut out,
+            &kernel,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            Scalar::all(0.0),
+        )
+        .unwrap();
+        out
+    }
+
+    #[test]
+    fn coarse_dilation_covers_the_exact_one_and_little_more() {
+        for (k, (w, h)) in [(41, (640, 360)), (80, (641, 359)), (120, (640, 360))] {
+            let src = blobs(w, h);
+            let exact = exact_dilate(&src, k);
+            let coarse = dilate_square_coarse(&src, k).unwrap();
+            let mut missed = Mat::default();
+            core::subtract_def(&exact, &coarse, &mut missed).unwrap();
+            assert_eq!(
+                core::count_non_zero(&missed).unwrap(),
+                0,
+                "k={k}: misses pixels"
+            );
+            // No more than what a dilation by k + 2f covers.
+            let loose = exact_dilate(&src, k + 4);
+            let mut extra = Mat::default();
+            core::subtract_def(&coarse, &loose, &mut extra).unwrap();
+            assert_eq!(core::count_non_zero(&extra).unwrap(), 0, "k={k}: too wide");
+        }
+    }
+
+    #[test]
+    fn coarse_blur_matches_the_full_gaussian() {
+        let src = blobs(640, 360);
+        for k in [23, 47, 71] {
+            let mut exact = Mat::default();
+            imgproc::gaussian_blur_def(&src, &mut exact, Size::new(k, k), 0.0).unwrap();
+            let coarse = gaussian_blur_coarse(&src, k).unwrap();
+            let mut diff = Mat::default();
+            core::absdiff(&exact, &coarse, &mut diff).unwrap();
+            let mut max = 0.0;
+            core::min_max_loc(&diff, None, Some(&mut max), None, None, &core::no_array()).unwrap();
+            // The densest blob peaks near 255 * erf-weighted area; a few
+            // grey levels of difference move a threshold by a pixel.
+            assert!(max <= 6.0, "k={k}: max difference {max}");
+        }
+    }
+}
