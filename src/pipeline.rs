@@ -15,7 +15,9 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{estimate_translation, extend_to_corners, Translation};
-use crate::stages::vanishing::{least_squares_intersection, robust_intersection, AnchoredLine};
+use crate::stages::vanishing::{
+    least_squares_intersection, vertical_vanishing_point, AnchoredLine,
+};
 use anyhow::Result;
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -233,11 +235,7 @@ impl Pipeline {
         let vanishing_point = if p.thesis_method {
             least_squares_intersection(verticals.iter().map(|v| &v.line))
         } else {
-            robust_intersection(
-                &verticals,
-                1f64.to_radians(),
-                Some((camera.horizon_row(), 0.1 * camera.f)),
-            )
+            vertical_vanishing_point(&verticals, &camera)
         };
         let translation = rotation.as_ref().map(|r| {
             let verticals: Vec<_> = lines
