@@ -114,8 +114,13 @@ fn york_urban_photographs_analyse_cleanly() {
     }
     errors.sort_by(f64::total_cmp);
     let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
+    let p75 = errors
+        .get(errors.len() * 3 / 4)
+        .copied()
+        .unwrap_or(f64::NAN);
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     eprintln!(
-        "yud-train: vertical VP found in {}/{} images, median angular error {median:.2} deg",
+        "yud-train: vertical VP found in {}/{} images, angular error median {median:.2} deg, mean {mean:.2} deg, 75th percentile {p75:.2} deg",
         errors.len(),
         gt.len()
     );
@@ -123,5 +128,11 @@ fn york_urban_photographs_analyse_cleanly() {
         errors.len() >= gt.len() / 2,
         "VP found in only {} images",
         errors.len()
+    );
+    // Regression gate: 1.68 deg when set (the spherical estimator); about
+    // 1.4 deg is the best these lines allow (the fit started at the truth).
+    assert!(
+        median <= 2.2,
+        "median vertical VP error {median:.2} deg > 2.2"
     );
 }
