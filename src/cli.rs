@@ -258,6 +258,9 @@ pub struct AnalysisArgs {
     /// Analyse frames taller than this many rows downscaled to it (results are given in full-resolution pixels); 0 = native resolution, the full-resolution pipeline.
     #[arg(long, value_name = "ROWS", default_value_t = rovvision::params::DEFAULT_ANALYSIS_HEIGHT, help_heading = "Performance")]
     pub analysis_height: u32,
+    /// Rows for the label stage alone (small text reads better with more; 0 = native). Default: as --analysis-height.
+    #[arg(long, value_name = "ROWS", help_heading = "Performance")]
+    pub label_height: Option<u32>,
     /// Interference mask threshold on (S-H)+(V-S).
     #[arg(long, default_value_t = 200.0, help_heading = "Lines")]
     pub mask_threshold: f64,
@@ -376,6 +379,7 @@ impl AnalysisArgs {
             label_max_aspect: self.label_max_aspect,
             overlay_band: self.overlay_band,
             analysis_height: self.analysis_height,
+            label_height: self.label_height,
         };
         if self.thesis_method {
             p.thesis()

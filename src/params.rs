@@ -93,11 +93,16 @@ pub struct Params {
     /// the results mapped back to full-resolution pixels; 0 = analyse at
     /// the native resolution.
     pub analysis_height: u32,
+    /// The same for the label stage, whose small text may need more rows
+    /// than lines do; `None` = as `analysis_height`, 0 = native.
+    pub label_height: Option<u32>,
 }
 
 /// Default analysis height, chosen from the issue-4 measurements (README,
-/// "Performance"): the eval metrics at 540 rows match full resolution.
-pub const DEFAULT_ANALYSIS_HEIGHT: u32 = 540;
+/// "Performance"): at 480 rows every eval metric is as good as at full
+/// resolution and SD video (the York Urban photographs) is untouched; 360
+/// is faster but loses label F1 and vanishing-point accuracy.
+pub const DEFAULT_ANALYSIS_HEIGHT: u32 = 480;
 
 impl Default for Params {
     fn default() -> Self {
@@ -135,6 +140,7 @@ impl Default for Params {
             label_max_aspect: 10.0,
             overlay_band: 0.12,
             analysis_height: DEFAULT_ANALYSIS_HEIGHT,
+            label_height: None,
         }
     }
 }
@@ -204,11 +210,13 @@ impl Params {
                 self.label_density
             ));
         }
-        if self.analysis_height != 0 && self.analysis_height < 64 {
-            return Err(format!(
-                "--analysis-height must be 0 (native) or at least 64, got {}",
-                self.analysis_height
-            ));
+        for (name, v) in [
+            ("--analysis-height", self.analysis_height),
+            ("--label-height", self.label_height.unwrap_or(0)),
+        ] {
+            if v != 0 && v < 64 {
+                return Err(format!("{name} must be 0 (native) or at least 64, got {v}"));
+            }
         }
         if self.hough_max_lines == 0 {
             return Err("--hough-max-lines must be at least 1".into());
@@ -223,19 +231,6 @@ impl Params {
         self.grey_edges = false;
         self.label_noise_floor = 0.0;
         self
-    }
-
-    /// Size a frame of `width` x `height` is analysed at: the native size,
-    /// or scaled to `analysis_height` rows keeping the aspect ratio.
-    pub fn analysis_size(&self, width: u32, height: u32) -> (u32, u32) {
-        let target = self.analysis_height;
-        if target == 0 || height <= target {
-            return (width, height);
-        }
-        let w = (width as f64 * target as f64 / height as f64)
-            .round()
-            .max(1.0) as u32;
-        (w, target)
     }
 
     /// Pixel sizes for a frame of the given height.
@@ -267,9 +262,9 @@ impl Params {
             refine_gap: (25.0 * k).max(4.0),
             mask_join: px(15.0),
             mask_min_blob: (1600.0 * k * k).round().max(4.0) as i32,
-            label_close: px(self.label_close_px),
+            label_close: odd(self.label_close_px),
             label_blur: odd(self.label_blur_px),
-            overlay_dilate: px(25.0),
+            overlay_dilate: odd(25.0),
             overlay_stroke: px(9.0),
         }
     }

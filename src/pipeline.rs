@@ -19,7 +19,7 @@ use crate::stages::vanishing::{
     least_squares_intersection, vertical_vanishing_point, AnchoredLine,
 };
 use anyhow::Result;
-use opencv::core::Mat;
+use opencv::core::{Mat, Size};
 use opencv::imgproc;
 use opencv::prelude::*;
 use std::time::Instant;
@@ -102,11 +102,7 @@ impl FrameAnalysis {
             t.offset_px *= k.kx;
         }
         for b in &mut self.labels {
-            let x0 = (b.x as f64 * k.kx).round() as i32;
-            let y0 = (b.y as f64 * k.ky).round() as i32;
-            let x1 = (((b.x + b.w) as f64 * k.kx).round() as i32).min(width as i32);
-            let y1 = (((b.y + b.h) as f64 * k.ky).round() as i32).min(height as i32);
-            (b.x, b.y, b.w, b.h) = (x0, y0, (x1 - x0).max(1), (y1 - y0).max(1));
+            *b = b.rescaled(k, (width, height));
         }
         self.camera = Camera::from_hfov(
             width,
@@ -143,10 +139,12 @@ impl Pipeline {
     }
 
     /// Analyses one image of any size, depth and channel count. Frames
-    /// taller than the analysis height are analysed downscaled; every
-    /// pixel quantity in the result is in the input's pixels.
+    /// taller than the analysis height are analysed downscaled (the label
+    /// stage at its own height); every pixel quantity in the result is in
+    /// the input's pixels.
     pub fn analyze(&self, image: &Mat) -> Result<FrameAnalysis> {
         let started = Instant::now();
+        let p = &self.params;
         let converted;
         let bgr = if image.typ() == opencv::core::CV_8UC3 {
             image
@@ -155,28 +153,53 @@ impl Pipeline {
             &converted
         };
         let full = (bgr.cols() as u32, bgr.rows() as u32);
-        let small = self.params.analysis_size(full.0, full.1);
-        if small == full {
-            return self.analyze_native(bgr, started);
+        let lines_size = scaled_size(full, p.analysis_height);
+        let label_size = scaled_size(full, p.label_height.unwrap_or(p.analysis_height));
+        let same = label_size == lines_size;
+        let mut a = if lines_size == full {
+            self.analyze_native(bgr, started, same)?
+        } else {
+            let small = resize_area(bgr, lines_size)?;
+            self.analyze_native(&small, started, same)?
+                .rescaled(PixelScale::between(lines_size, full), p)
+        };
+        if !same {
+            let clock = Instant::now();
+            a.labels = self.labels_at(bgr, full, label_size)?;
+            a.timings.labels += clock.elapsed().as_secs_f64();
         }
-        let mut resized = Mat::default();
-        // Area averaging: every source pixel counts, so thin edges fade
-        // rather than alias away.
-        imgproc::resize(
-            bgr,
-            &mut resized,
-            opencv::core::Size::new(small.0 as i32, small.1 as i32),
-            0.0,
-            0.0,
-            imgproc::INTER_AREA,
-        )?;
-        let a = self.analyze_native(&resized, started)?;
-        Ok(a.rescaled(PixelScale::between(small, full), &self.params))
+        Ok(a)
+    }
+
+    /// The label stage alone on the frame scaled to `size`, in the
+    /// frame's pixels: small text needs more rows than lines do.
+    fn labels_at(&self, bgr: &Mat, full: (u32, u32), size: (u32, u32)) -> Result<Vec<LabelBox>> {
+        let p = &self.params;
+        let resized;
+        let img = if size == full {
+            bgr
+        } else {
+            resized = resize_area(bgr, size)?;
+            &resized
+        };
+        let pre = preprocess(img)?;
+        let fp = p.for_frame(size.0, size.1);
+        let keep = overlay_mask(&pre, p, &fp)?;
+        let k = PixelScale::between(size, full);
+        Ok(detect_labels(&pre, &keep, p, &fp)?
+            .into_iter()
+            .map(|b| b.rescaled(k, full))
+            .collect())
     }
 
     /// The stages at the image's own resolution; `started` is when the
     /// frame's work began (conversions count as preprocessing).
-    fn analyze_native(&self, bgr: &Mat, started: Instant) -> Result<FrameAnalysis> {
+    fn analyze_native(
+        &self,
+        bgr: &Mat,
+        started: Instant,
+        with_labels: bool,
+    ) -> Result<FrameAnalysis> {
         let p = &self.params;
         let mut t = StageTimings::default();
         let mut clock = started;
@@ -318,7 +341,11 @@ impl Pipeline {
         });
 
         lap(&mut t.guidance);
-        let labels = detect_labels(&pre, &label_mask, p, &fp)?;
+        let labels = if with_labels {
+            detect_labels(&pre, &label_mask, p, &fp)?
+        } else {
+            Vec::new()
+        };
         lap(&mut t.labels);
         let suggestion = suggest(rotation.as_ref(), translation.as_ref());
 
@@ -337,6 +364,33 @@ impl Pipeline {
             timings: t,
         })
     }
+}
+
+/// `full` scaled to `target` rows, keeping the aspect ratio; unchanged
+/// when `target` is 0 or the frame is not taller.
+pub fn scaled_size(full: (u32, u32), target: u32) -> (u32, u32) {
+    if target == 0 || full.1 <= target {
+        return full;
+    }
+    let w = (full.0 as f64 * target as f64 / full.1 as f64)
+        .round()
+        .max(1.0) as u32;
+    (w, target)
+}
+
+/// Area averaging: every source pixel counts, so thin edges fade rather
+/// than alias away.
+fn resize_area(bgr: &Mat, size: (u32, u32)) -> Result<Mat> {
+    let mut out = Mat::default();
+    imgproc::resize(
+        bgr,
+        &mut out,
+        Size::new(size.0 as i32, size.1 as i32),
+        0.0,
+        0.0,
+        imgproc::INTER_AREA,
+    )?;
+    Ok(out)
 }
 
 /// Analyses every `stride`-th frame of a video into guidance lines: the

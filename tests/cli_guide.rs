@@ -317,3 +317,81 @@ fn help_explains_the_options() {
     let top = run(&["--help"]);
     assert!(String::from_utf8_lossy(&top.stdout).contains("Exit codes"));
 }
+
+#[test]
+fn worker_count_does_not_change_the_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut outputs = Vec::new();
+    for threads in ["1", "3"] {
+        let out = dir.path().join(format!("t{threads}"));
+        let o = run(&[
+            "guide",
+            fixture("module_sweep.mp4").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--png-every",
+            "10",
+            "--threads",
+            threads,
+            "-q",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        outputs.push(out);
+    }
+    let a = std::fs::read(outputs[0].join("guidance.jsonl")).unwrap();
+    let b = std::fs::read(outputs[1].join("guidance.jsonl")).unwrap();
+    assert!(!a.is_empty());
+    assert!(a == b, "guidance differs between 1 and 3 workers");
+    let frames: Vec<Value> = read_jsonl(&outputs[1].join("guidance.jsonl"));
+    let order: Vec<u64> = frames
+        .iter()
+        .map(|f| f["frame"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        order,
+        (0..order.len() as u64).collect::<Vec<_>>(),
+        "frame order"
+    );
+    for name in ["frame_000000.png", "frame_000010.png"] {
+        let pa = std::fs::read(outputs[0].join("frames").join(name)).unwrap();
+        let pb = std::fs::read(outputs[1].join("frames").join(name)).unwrap();
+        assert!(pa == pb, "{name} differs between 1 and 3 workers");
+    }
+}
+
+#[test]
+fn bench_prints_decode_and_guide_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let o = run(&[
+        "bench",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--frames",
+        "6",
+        "--baseline",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    for word in [
+        "decode only",
+        "guide",
+        "full-resolution",
+        "x decode",
+        "labels",
+    ] {
+        assert!(table.contains(word), "no '{word}' in\n{table}");
+    }
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let passes = doc["passes"].as_array().unwrap();
+    assert_eq!(passes.len(), 4, "decode, guide, baseline, decode again");
+    for p in passes {
+        assert_eq!(p["frames"], 6, "{p}");
+        assert!(p["fps"].as_f64().unwrap() > 0.0);
+        assert!(p["cpu_ms_per_frame"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(passes[2]["analysis_height"], 0);
+    assert_eq!(passes[2]["threads"], 1);
+    assert!(doc["guide_over_decode"].as_f64().unwrap().is_finite());
+}

@@ -6,6 +6,11 @@ use rovvision::pipeline::{FrameAnalysis, Pipeline};
 use rovvision::scene::{render, SceneSpec};
 
 fn analyse(height: u32, psi: f64, lateral: f64) -> FrameAnalysis {
+    analyse_at(height, psi, lateral, 0)
+}
+
+/// `analysis_height` 0 analyses at the native resolution.
+fn analyse_at(height: u32, psi: f64, lateral: f64, analysis_height: u32) -> FrameAnalysis {
     let spec = SceneSpec {
         width: height * 16 / 9,
         height,
@@ -15,7 +20,84 @@ fn analyse(height: u32, psi: f64, lateral: f64) -> FrameAnalysis {
         ..SceneSpec::default()
     };
     let (img, _) = render(&spec).unwrap();
-    Pipeline::new(Params::default()).analyze(&img).unwrap()
+    let params = Params {
+        analysis_height,
+        ..Params::default()
+    };
+    Pipeline::new(params).analyze(&img).unwrap()
+}
+
+fn label_iou(
+    a: &rovvision::stages::labels::LabelBox,
+    b: &rovvision::stages::labels::LabelBox,
+) -> f64 {
+    let ix = (a.x + a.w).min(b.x + b.w) - a.x.max(b.x);
+    let iy = (a.y + a.h).min(b.y + b.h) - a.y.max(b.y);
+    if ix <= 0 || iy <= 0 {
+        return 0.0;
+    }
+    let inter = (ix * iy) as f64;
+    inter / ((a.w * a.h + b.w * b.h) as f64 - inter)
+}
+
+fn tf_dir(a: &FrameAnalysis) -> Option<rovvision::stages::rotation::Direction> {
+    a.translation.as_ref().map(|t| t.direction)
+}
+
+#[test]
+fn downscaled_analysis_answers_in_full_resolution_pixels() {
+    for (psi, lateral) in [(9.0, 0.0), (-3.5, 0.3), (0.3, -0.5)] {
+        let full = analyse_at(1080, psi, lateral, 0);
+        let small = analyse_at(1080, psi, lateral, 360);
+
+        assert_eq!((small.width, small.height), (1920, 1080));
+        assert!((small.camera.f - full.camera.f).abs() < 1e-9);
+        assert_eq!(
+            small.suggestion, full.suggestion,
+            "psi {psi} lateral {lateral}"
+        );
+        let (rf, rs) = (full.rotation.unwrap(), small.rotation.unwrap());
+        assert!(
+            (rf.psi_deg - rs.psi_deg).abs() < 0.5,
+            "{} vs {}",
+            rf.psi_deg,
+            rs.psi_deg
+        );
+        // Each end of the reference edge is where the full-resolution
+        // analysis saw structure, in the same pixels: on one of its lines
+        // or at the end of one (a corner). The two edges of a beam are
+        // equally good references, so either may be chosen.
+        let ss = rs.reference.segment;
+        let dist = |a: rovvision::geometry::Point, b: rovvision::geometry::Point| {
+            (a.x - b.x).hypot(a.y - b.y)
+        };
+        for end in [ss.start, ss.end] {
+            let seen = full.lines.iter().any(|l| {
+                l.line().signed_distance(end).abs() < 6.0
+                    || dist(end, l.segment.start) < 8.0
+                    || dist(end, l.segment.end) < 8.0
+            });
+            assert!(seen, "{end:?} of {ss:?} is not on {:?}", full.lines);
+        }
+        let (tf, ts) = (full.translation.unwrap(), small.translation.unwrap());
+        assert!(
+            // 2% of the width, as between 720p and 1080p above.
+            (tf.offset_px - ts.offset_px).abs() < 0.02 * 1920.0,
+            "{} vs {}",
+            tf.offset_px,
+            ts.offset_px
+        );
+        assert_eq!(
+            full.labels.len(),
+            small.labels.len(),
+            "{:?} vs {:?}",
+            full.labels,
+            small.labels
+        );
+        for (a, b) in full.labels.iter().zip(&small.labels) {
+            assert!(label_iou(a, b) > 0.7, "{a:?} vs {b:?}");
+        }
+    }
 }
 
 #[test]

@@ -20,6 +20,7 @@ struct Pass {
     name: String,
     threads: usize,
     analysis_height: u32,
+    label_height: u32,
     frames: u64,
     wall_s: f64,
     fps: f64,
@@ -48,7 +49,7 @@ impl Meter {
         self,
         name: String,
         threads: usize,
-        height: u32,
+        heights: (u32, u32),
         frames: u64,
         stages: [f64; 7],
     ) -> Pass {
@@ -57,7 +58,8 @@ impl Meter {
         Pass {
             name,
             threads,
-            analysis_height: height,
+            analysis_height: heights.0,
+            label_height: heights.1,
             frames,
             wall_s: wall,
             fps: frames as f64 / wall.max(1e-9),
@@ -86,12 +88,15 @@ fn decode_only(args: &BenchArgs) -> Result<Pass> {
             frames += 1;
         }
     }
-    Ok(meter.finish("decode only".into(), 1, 0, frames, [0.0; 7]))
+    Ok(meter.finish("decode only".into(), 1, (0, 0), frames, [0.0; 7]))
 }
 
 fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Result<Pass> {
     let mut source = VideoSource::open(&args.video)?;
-    let height = params.analysis_height;
+    let heights = (
+        params.analysis_height,
+        params.label_height.unwrap_or(params.analysis_height),
+    );
     let pipeline = Pipeline::new(params);
     configure_opencv_threads(threads)?;
     let opts = RunOptions {
@@ -114,7 +119,7 @@ fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Resu
         }
         Ok(())
     })?;
-    Ok(meter.finish(name.into(), threads, height, frames, stages))
+    Ok(meter.finish(name.into(), threads, heights, frames, stages))
 }
 
 pub fn bench(args: &BenchArgs) -> Result<i32> {
@@ -139,6 +144,7 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
     if args.baseline {
         let mut full = params.clone();
         full.analysis_height = 0;
+        full.label_height = Some(0);
         passes.push(analyse(args, "full-resolution, 1 thread", full, 1)?);
     }
     // Decode once more at the end: the machine's speed may drift.
@@ -154,21 +160,33 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
     });
 
     let mut table = format!(
-        "{:<28} {:>7} {:>6} {:>8} {:>9} {:>9} {:>12} {:>9}\n",
-        "pass", "threads", "rows", "frames", "frames/s", "x decode", "CPU ms/frame", "peak MB"
+        "{:<28} {:>7} {:>11} {:>8} {:>9} {:>9} {:>12} {:>9}\n",
+        "pass",
+        "threads",
+        "rows l/lab",
+        "frames",
+        "frames/s",
+        "x decode",
+        "CPU ms/frame",
+        "peak MB"
     );
     let guide_fps = passes[1].fps;
     for p in &passes {
         table += &format!(
-            "{:<28} {:>7} {:>6} {:>8} {:>9.1} {:>9.2} {:>12.1} {:>9}\n",
+            "{:<28} {:>7} {:>11} {:>8} {:>9.1} {:>9.2} {:>12.1} {:>9}\n",
             p.name,
             p.threads,
             if p.name.starts_with("decode") {
                 "-".to_string()
-            } else if p.analysis_height == 0 {
-                "native".to_string()
             } else {
-                p.analysis_height.to_string()
+                let rows = |h: u32| {
+                    if h == 0 {
+                        "native".to_string()
+                    } else {
+                        h.to_string()
+                    }
+                };
+                format!("{}/{}", rows(p.analysis_height), rows(p.label_height))
             },
             p.frames,
             p.fps,

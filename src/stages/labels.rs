@@ -32,6 +32,21 @@ impl LabelBox {
     pub fn bbox(&self) -> [i32; 4] {
         [self.x, self.y, self.w, self.h]
     }
+
+    /// The same box in an image `k` times the size, clipped to `frame`.
+    pub fn rescaled(&self, k: crate::geometry::PixelScale, frame: (u32, u32)) -> LabelBox {
+        let x0 = (self.x as f64 * k.kx).round() as i32;
+        let y0 = (self.y as f64 * k.ky).round() as i32;
+        let x1 = (((self.x + self.w) as f64 * k.kx).round() as i32).min(frame.0 as i32);
+        let y1 = (((self.y + self.h) as f64 * k.ky).round() as i32).min(frame.1 as i32);
+        LabelBox {
+            x: x0,
+            y: y0,
+            w: (x1 - x0).max(1),
+            h: (y1 - y0).max(1),
+            ink: self.ink,
+        }
+    }
 }
 
 /// 255 = keep: everything but white overlay text in the top and bottom
