@@ -17,7 +17,8 @@ the valve label boxes, and suggests the next move (rotate first, then sway). \
 Geometry and output follow SPEC.md; the method is Chen (NTNU 2018).\n\n\
 Exit codes: 0 success, 1 internal error, 2 invalid usage or option value, 3 input missing, \
 empty, unreadable or not a video/image, 4 output cannot be written, 5 output written but some \
-frames could not be decoded or analysed (summary says \"complete\": false)."
+frames could not be decoded or analysed (summary says \"complete\": false), 130/143 guide \
+stopped by SIGINT/SIGTERM (frames before it written, summary says \"interrupted\": true)."
 )]
 pub struct Cli {
     #[command(subcommand)]

@@ -10,6 +10,7 @@ pub mod annotate;
 pub mod error;
 pub mod eval;
 pub mod geometry;
+pub mod interrupt;
 pub mod output;
 pub mod params;
 pub mod pipeline;

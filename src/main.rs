@@ -15,7 +15,10 @@ fn main() {
     }
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Guide(args) => commands::guide(args),
+        Command::Guide(args) => {
+            rovvision::interrupt::install();
+            commands::guide(args)
+        }
         Command::Frame(args) => commands::frame(args),
         Command::Synth(args) => commands::synth::synth(args),
         Command::Eval(args) => commands::eval::eval(args),

@@ -379,17 +379,34 @@ pub fn scaled_size(full: (u32, u32), target: u32) -> (u32, u32) {
 }
 
 /// Area averaging: every source pixel counts, so thin edges fade rather
-/// than alias away.
+/// than alias away. OpenCV's area resize is fast only for whole-number
+/// factors (1080 -> 360) and several times slower otherwise (1080 -> 480):
+/// the whole-number part is done by area, the remaining factor (< 2) by
+/// bilinear interpolation, which does not alias below a factor of 2.
 fn resize_area(bgr: &Mat, size: (u32, u32)) -> Result<Mat> {
+    let target = Size::new(size.0 as i32, size.1 as i32);
+    let factor = bgr.rows() as f64 / size.1 as f64;
+    let whole = factor.floor() as i32;
     let mut out = Mat::default();
+    if (factor - whole as f64).abs() < 1e-9 || whole < 2 {
+        let method = if whole >= 2 {
+            imgproc::INTER_AREA
+        } else {
+            imgproc::INTER_LINEAR
+        };
+        imgproc::resize(bgr, &mut out, target, 0.0, 0.0, method)?;
+        return Ok(out);
+    }
+    let mut coarse = Mat::default();
     imgproc::resize(
         bgr,
-        &mut out,
-        Size::new(size.0 as i32, size.1 as i32),
+        &mut coarse,
+        Size::new(bgr.cols() / whole, bgr.rows() / whole),
         0.0,
         0.0,
         imgproc::INTER_AREA,
     )?;
+    imgproc::resize(&coarse, &mut out, target, 0.0, 0.0, imgproc::INTER_LINEAR)?;
     Ok(out)
 }
 

@@ -13,11 +13,12 @@ use opencv::imgproc;
 use opencv::prelude::*;
 use rovvision::annotate;
 use rovvision::error::{check_input_file, exit, input_error, usage_error};
+use rovvision::interrupt;
 use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
-use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions, StopFlag};
+use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions};
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
 use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
@@ -26,9 +27,6 @@ use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Set to stop decoding (interruption); frames in flight still finish.
-pub static STOP: StopFlag = StopFlag::new(false);
 
 fn validated(params: Params) -> Result<Params> {
     params.validate().map_err(usage_error)?;
@@ -103,6 +101,8 @@ struct Summary<'a> {
     /// Mean wall milliseconds per analysed frame, by stage.
     stage_ms: BTreeMap<&'static str, f64>,
     complete: bool,
+    /// Stopped by SIGINT/SIGTERM: the frames before it are all analysed.
+    interrupted: bool,
     incomplete_reason: Option<String>,
     outputs: Outputs,
 }
@@ -180,57 +180,63 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     let mut last_progress = Instant::now();
     let mut stage_sum = [0.0f64; 7];
 
-    let stats = run_frames(&mut source, &pipeline, &run_opts, &STOP, |result| {
-        let pos = result.pos;
-        let analysis = match &result.analysis {
-            Ok(a) => a,
-            Err(e) => {
-                failed += 1;
-                first_error.get_or_insert_with(|| format!("frame {}: {e}", pos.index));
-                return Ok(());
-            }
-        };
-        for (acc, v) in stage_sum.iter_mut().zip(analysis.timings.values()) {
-            *acc += v;
-        }
-        let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
-        jsonl.write(&line)?;
-        *counts.entry(analysis.suggestion.as_str()).or_default() += 1;
-        let want_png = args.png_every > 0 && analysed % args.png_every == 0;
-        if want_png || video.is_some() {
-            let mut canvas = to_bgr8(&result.frame)?;
-            let caption = format!("frame {}  {:.2} s", pos.index, pos.pts_ms / 1000.0);
-            annotate::draw(&mut canvas, analysis, &caption)?;
-            if want_png {
-                let path = out.frame_png(pos.index);
-                output::write_png(&path, &canvas)?;
-                frames_written.push(format!(
-                    "{}/{}",
-                    output::FRAMES_DIR,
-                    path.file_name().unwrap().to_string_lossy()
-                ));
-            }
-            if let Some(v) = video.as_mut() {
-                if canvas.cols() as u32 != info.width || canvas.rows() as u32 != info.height {
-                    let mut resized = Mat::default();
-                    imgproc::resize_def(
-                        &canvas,
-                        &mut resized,
-                        Size::new(info.width as i32, info.height as i32),
-                    )?;
-                    canvas = resized;
+    let stats = run_frames(
+        &mut source,
+        &pipeline,
+        &run_opts,
+        &interrupt::STOP,
+        |result| {
+            let pos = result.pos;
+            let analysis = match &result.analysis {
+                Ok(a) => a,
+                Err(e) => {
+                    failed += 1;
+                    first_error.get_or_insert_with(|| format!("frame {}: {e}", pos.index));
+                    return Ok(());
                 }
-                v.write(&canvas)?;
+            };
+            for (acc, v) in stage_sum.iter_mut().zip(analysis.timings.values()) {
+                *acc += v;
             }
-        }
-        analysed += 1;
-        if progress && last_progress.elapsed().as_secs_f64() >= 1.0 {
-            last_progress = Instant::now();
-            let fps = analysed as f64 / started.elapsed().as_secs_f64();
-            eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
-        }
-        Ok(())
-    })?;
+            let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
+            jsonl.write(&line)?;
+            *counts.entry(analysis.suggestion.as_str()).or_default() += 1;
+            let want_png = args.png_every > 0 && analysed % args.png_every == 0;
+            if want_png || video.is_some() {
+                let mut canvas = to_bgr8(&result.frame)?;
+                let caption = format!("frame {}  {:.2} s", pos.index, pos.pts_ms / 1000.0);
+                annotate::draw(&mut canvas, analysis, &caption)?;
+                if want_png {
+                    let path = out.frame_png(pos.index);
+                    output::write_png(&path, &canvas)?;
+                    frames_written.push(format!(
+                        "{}/{}",
+                        output::FRAMES_DIR,
+                        path.file_name().unwrap().to_string_lossy()
+                    ));
+                }
+                if let Some(v) = video.as_mut() {
+                    if canvas.cols() as u32 != info.width || canvas.rows() as u32 != info.height {
+                        let mut resized = Mat::default();
+                        imgproc::resize_def(
+                            &canvas,
+                            &mut resized,
+                            Size::new(info.width as i32, info.height as i32),
+                        )?;
+                        canvas = resized;
+                    }
+                    v.write(&canvas)?;
+                }
+            }
+            analysed += 1;
+            if progress && last_progress.elapsed().as_secs_f64() >= 1.0 {
+                last_progress = Instant::now();
+                let fps = analysed as f64 / started.elapsed().as_secs_f64();
+                eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
+            }
+            Ok(())
+        },
+    )?;
     if progress {
         eprintln!();
     }
@@ -255,10 +261,21 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             source.failed_reads
         ));
     }
+    let signal = interrupt::received();
+    if let Some(sig) = signal {
+        reasons.push(format!(
+            "interrupted by {} after {decoded} decoded frame(s)",
+            interrupt::name(sig)
+        ));
+    }
     let seen = last_index.map_or(0, |i| i + 1);
     let reported = info.frames_reported;
     // Containers estimate counts from duration for some formats: allow 2%.
-    if !reached_end && reported > 0 && (seen as f64) < reported as f64 * 0.98 - 1.0 {
+    if !reached_end
+        && !stats.stopped
+        && reported > 0
+        && (seen as f64) < reported as f64 * 0.98 - 1.0
+    {
         reasons.push(format!(
             "stream ended after {seen} of {reported} frames the container reports"
         ));
@@ -301,6 +318,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             })
             .collect(),
         complete,
+        interrupted: signal.is_some(),
         incomplete_reason: (!complete).then(|| reasons.join("; ")),
         outputs: Outputs {
             guidance: GUIDANCE_FILE,
@@ -318,7 +336,12 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             out_dir.display()
         );
     }
-    if complete {
+    if let Some(sig) = signal {
+        eprintln!(
+            "rovvision: interrupted: {analysed} frames analysed and written; summary marked incomplete"
+        );
+        Ok(interrupt::exit_code(sig))
+    } else if complete {
         Ok(exit::OK)
     } else {
         eprintln!(
