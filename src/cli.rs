@@ -151,13 +151,13 @@ pub struct GuideArgs {
     #[arg(long, short)]
     pub out: Option<PathBuf>,
     /// Analyse every N-th frame (1 = every frame).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = at_least_one)]
     pub stride: u64,
     /// Skip frames before this time (seconds, decoder timestamps).
-    #[arg(long, value_name = "SECONDS", value_parser = non_negative)]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = non_negative)]
     pub start: Option<f64>,
     /// Stop after this time (seconds, decoder timestamps).
-    #[arg(long, value_name = "SECONDS", value_parser = non_negative)]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = non_negative)]
     pub end: Option<f64>,
     /// Write an annotated PNG of every N-th analysed frame, starting with the first (0 = none).
     #[arg(long, default_value_t = 25, value_name = "N")]
@@ -201,6 +201,14 @@ pub struct FrameArgs {
     pub pretty: bool,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
+}
+
+fn at_least_one(s: &str) -> Result<u64, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if (1..=u64::MAX as i128).contains(&v) => Ok(v as u64),
+        Ok(_) => Err(format!("must be 1 or more, got {s}")),
+        Err(_) => Err(format!("must be a whole number, 1 or more, got '{s}'")),
+    }
 }
 
 fn non_negative(s: &str) -> Result<f64, String> {
@@ -256,7 +264,7 @@ pub struct AnalysisArgs {
     /// Use pixel sizes as given instead of scaling them with the frame height.
     #[arg(long, help_heading = "Lines")]
     pub no_scale: bool,
-    /// Analyse frames taller than this many rows downscaled to it (results are given in full-resolution pixels); 0 = native resolution, the full-resolution pipeline.
+    /// Analyse frames more than a quarter taller than this many rows downscaled to it (results are given in full-resolution pixels); 0 = native resolution, the full-resolution pipeline.
     #[arg(long, value_name = "ROWS", default_value_t = rovvision::params::DEFAULT_ANALYSIS_HEIGHT, help_heading = "Performance")]
     pub analysis_height: u32,
     /// Rows for the label stage alone (small text reads better with more; 0 = native). Default: as --analysis-height.

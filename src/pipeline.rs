@@ -367,9 +367,11 @@ impl Pipeline {
 }
 
 /// `full` scaled to `target` rows, keeping the aspect ratio; unchanged
-/// when `target` is 0 or the frame is not taller.
+/// when `target` is 0 or the frame is at most a quarter taller (960x540
+/// against 480 rows): so little work is saved there that the resampling
+/// blur is not worth it.
 pub fn scaled_size(full: (u32, u32), target: u32) -> (u32, u32) {
-    if target == 0 || full.1 <= target {
+    if target == 0 || full.1 as f64 <= target as f64 * 1.25 {
         return full;
     }
     let w = (full.0 as f64 * target as f64 / full.1 as f64)

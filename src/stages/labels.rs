@@ -49,12 +49,10 @@ impl LabelBox {
     }
 }
 
-/// 255 = keep: everything but white overlay text in the top and bottom
-/// bands and the frame border.
-pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
-    let (w, h) = (pre.width as i32, pre.height as i32);
+/// Thin near-white strokes (overlay text) in a part of the frame.
+fn overlay_strokes(v: &Mat, s: &Mat, params: &Params, fp: &FrameParams) -> Result<Mat> {
     let mut white = Mat::default();
-    core::subtract_def(&pre.v, &pre.s, &mut white)?;
+    core::subtract_def(v, s, &mut white)?;
     let mut near_white = Mat::default();
     imgproc::threshold(
         &white,
@@ -72,24 +70,45 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
         Size::new(fp.overlay_stroke, fp.overlay_stroke),
     )?;
     let mut tophat = Mat::default();
-    imgproc::morphology_ex_def(&pre.v, &mut tophat, imgproc::MORPH_TOPHAT, &stroke)?;
+    imgproc::morphology_ex_def(v, &mut tophat, imgproc::MORPH_TOPHAT, &stroke)?;
     let mut thin = Mat::default();
     imgproc::threshold(&tophat, &mut thin, 40.0, 255.0, imgproc::THRESH_BINARY)?;
     let mut text = Mat::default();
     core::bitwise_and_def(&near_white, &thin, &mut text)?;
+    Ok(text)
+}
+
+/// 255 = keep: everything but white overlay text in the top and bottom
+/// bands and the frame border.
+pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
+    let (w, h) = (pre.width as i32, pre.height as i32);
     // Real labels may be white too: only the bands where burned-in overlay
-    // text sits are searched for it.
+    // text sits are searched for it, and only they are computed (a quarter
+    // of the frame).
     let band = ((params.overlay_band * h as f64).round() as i32).clamp(0, h);
-    if band * 2 < h {
-        let mid = Rect::new(0, band, w, h - 2 * band);
-        imgproc::rectangle(
-            &mut text,
-            mid,
-            Scalar::all(0.0),
-            imgproc::FILLED,
-            imgproc::LINE_8,
-            0,
+    let bands = if band * 2 < h {
+        vec![(0, band), (h - band, h)]
+    } else {
+        vec![(0, h)]
+    };
+    let mut text = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
+    for (y0, y1) in bands {
+        if y1 <= y0 {
+            continue;
+        }
+        // Rows beyond the band give the top-hat its context.
+        let pad = fp.overlay_stroke;
+        let (a, b) = ((y0 - pad).max(0), (y1 + pad).min(h));
+        let roi = Rect::new(0, a, w, b - a);
+        let strokes = overlay_strokes(
+            &Mat::roi(&pre.v, roi)?.try_clone()?,
+            &Mat::roi(&pre.s, roi)?.try_clone()?,
+            params,
+            fp,
         )?;
+        let inner = Rect::new(0, y0 - a, w, y1 - y0);
+        let mut dst = Mat::roi_mut(&mut text, Rect::new(0, y0, w, y1 - y0))?;
+        Mat::roi(&strokes, inner)?.copy_to(&mut dst)?;
     }
     let kernel = imgproc::get_structuring_element_def(
         imgproc::MORPH_RECT,
