@@ -80,7 +80,14 @@ pub fn check_input_file(path: &std::path::Path, what: &str) -> anyhow::Result<()
     let meta =
         std::fs::metadata(path).map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
     if meta.is_dir() {
-        return Err(input_error(format!("{shown} is a directory, not a {what}")));
+        let article = if what.starts_with(['a', 'e', 'i', 'o', 'u']) {
+            "an"
+        } else {
+            "a"
+        };
+        return Err(input_error(format!(
+            "{shown} is a directory, not {article} {what}"
+        )));
     }
     if meta.len() == 0 {
         return Err(input_error(format!("{shown} is empty")));

@@ -7,6 +7,7 @@
 //! [`scene`] renders synthetic test scenes with known geometry.
 
 pub mod annotate;
+pub mod capture;
 pub mod error;
 pub mod eval;
 pub mod geometry;

@@ -13,7 +13,10 @@ fn main() {
     if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
         std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
     }
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) => usage_exit(err),
+    };
     let result = match &cli.command {
         Command::Guide(args) => {
             rovvision::interrupt::install();
@@ -39,4 +42,56 @@ fn main() {
         }
     };
     std::process::exit(code);
+}
+
+/// Help and version go out as clap writes them; a usage error is one line
+/// like every other error (README "Exit codes"), exit code 2.
+fn usage_exit(err: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    if !err.use_stderr() || err.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        err.exit();
+    }
+    eprintln!(
+        "rovvision: error: {}",
+        one_line_usage_error(&err.render().to_string())
+    );
+    std::process::exit(rovvision::error::exit::USAGE);
+}
+
+/// clap's message (`error: ...`, indented details and tips, then `Usage:`
+/// and a pointer to --help) folded into one line.
+fn one_line_usage_error(rendered: &str) -> String {
+    let mut parts: Vec<&str> = rendered
+        .lines()
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    if let Some(first) = parts.first_mut() {
+        *first = first.strip_prefix("error:").unwrap_or(first).trim_start();
+    }
+    let mut line = parts.join(" ");
+    line.push_str(" (see --help)");
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clap_errors_fold_into_one_line() {
+        let rendered = "error: unexpected argument '-2' found\n\n  tip: to pass '-2' as a value, \
+use '-- -2'\n\nUsage: rovvision guide [OPTIONS] <VIDEO>\n\nFor more information, try '--help'.\n";
+        assert_eq!(
+            one_line_usage_error(rendered),
+            "unexpected argument '-2' found tip: to pass '-2' as a value, use '-- -2' (see --help)"
+        );
+        let missing = "error: the following required arguments were not provided:\n  <VIDEO>\n\n\
+Usage: rovvision guide <VIDEO>\n";
+        assert_eq!(
+            one_line_usage_error(missing),
+            "the following required arguments were not provided: <VIDEO> (see --help)"
+        );
+    }
 }

@@ -25,6 +25,8 @@ pub struct VideoInfo {
 /// One decoded frame's position in the stream.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FramePos {
+    /// Position in the stream, from 0; unreadable frames skipped before it
+    /// count, so a frame keeps its number whatever was lost before it.
     pub index: u64,
     pub pts_ms: f64,
 }
@@ -61,7 +63,7 @@ impl VideoSource {
             .map_err(|e| input_error(format!("cannot open {shown} as video: {}", e.message)))?;
         if !cap.is_opened().unwrap_or(false) {
             return Err(input_error(format!(
-                "{shown} is not a readable video (unknown format, damaged or truncated)"
+                "{shown} is not a readable video (no video stream, unknown format, damaged or truncated)"
             )));
         }
         let mut first = Mat::default();
@@ -127,8 +129,9 @@ impl VideoSource {
         let mut failures = 0;
         loop {
             if self.cap.grab().unwrap_or(false) {
-                let index = self.next_index;
-                self.next_index += 1;
+                // Each failed grab consumed one packet: one lost frame.
+                let index = self.next_index + failures as u64;
+                self.next_index = index + 1;
                 self.failed_reads += failures as u64;
                 return Some(FramePos {
                     index,
@@ -165,6 +168,8 @@ pub enum Codec {
 /// interrupted run never leaves a video that looks complete.
 pub struct VideoOut {
     writer: VideoWriter,
+    /// The encoded frame size: the requested one, at least 2 x 2.
+    size: Size,
     partial: PathBuf,
     target: PathBuf,
 }
@@ -177,11 +182,17 @@ impl VideoOut {
             Codec::H264 => VideoWriter::fourcc('a', 'v', 'c', '1')?,
         };
         let fps = if fps > 0.0 { fps } else { 25.0 };
-        let writer = VideoWriter::new(
+        // The encoders refuse a frame 1 pixel wide or high: such frames
+        // are scaled up to 2 pixels.
+        let size = Size::new(width.max(2) as i32, height.max(2) as i32);
+        // FFmpeg only: when it refuses, the GStreamer fallback would print
+        // several lines of its own warnings on stderr.
+        let writer = VideoWriter::new_with_backend(
             partial.as_os_str(),
+            videoio::CAP_FFMPEG,
             fourcc,
             fps,
-            Size::new(width as i32, height as i32),
+            size,
             true,
         )
         .map_err(|e| {
@@ -199,12 +210,31 @@ impl VideoOut {
         }
         Ok(VideoOut {
             writer,
+            size,
             partial,
             target: target.to_path_buf(),
         })
     }
 
+    /// Writes an 8-bit BGR frame, resized to the video's size if it
+    /// differs (a stream whose resolution changes, a 1-pixel frame).
     pub fn write(&mut self, frame: &Mat) -> Result<()> {
+        let resized;
+        let frame = if frame.size()? == self.size {
+            frame
+        } else {
+            let mut out = Mat::default();
+            opencv::imgproc::resize(
+                frame,
+                &mut out,
+                self.size,
+                0.0,
+                0.0,
+                opencv::imgproc::INTER_LINEAR,
+            )?;
+            resized = out;
+            &resized
+        };
         self.writer
             .write(frame)
             .context("writing annotated video frame")?;

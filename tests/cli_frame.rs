@@ -1,10 +1,9 @@
-//! `rovvision frame` end to end: SPEC's worked example, odd images, errors.
+//! `rovvision frame` end to end: SPEC's worked example and its mirror; bad and odd inputs are in tests/bad_input.rs.
 
 mod common;
 
 use common::*;
-use opencv::core::{self, Mat, Scalar};
-use opencv::imgproc;
+use opencv::core::Mat;
 
 /// f = 800 px at 1280 wide.
 fn hfov_800() -> String {
@@ -90,126 +89,6 @@ fn annotated_png_is_written() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (640, 360));
-}
-
-#[test]
-fn no_structure_means_search_and_nulls() {
-    let img = Mat::new_rows_cols_with_default(
-        480,
-        640,
-        core::CV_8UC3,
-        Scalar::new(120.0, 90.0, 20.0, 0.0),
-    )
-    .unwrap();
-    let v = frame_json(&img, &[]);
-    assert_eq!(v["suggestion"], "search");
-    assert!(v["rotation"].is_null() && v["maneuver"].is_null() && v["translation"].is_null());
-    assert!(v["vanishing_point"].is_null());
-    assert_eq!(v["labels"].as_array().unwrap().len(), 0);
-}
-
-#[test]
-fn exactly_parallel_verticals_give_no_vanishing_point() {
-    let mut img = Mat::new_rows_cols_with_default(
-        480,
-        640,
-        core::CV_8UC3,
-        Scalar::new(120.0, 90.0, 20.0, 0.0),
-    )
-    .unwrap();
-    for x in [150, 450] {
-        imgproc::rectangle(
-            &mut img,
-            core::Rect::new(x, 0, 40, 480),
-            Scalar::new(150.0, 170.0, 180.0, 0.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
-    }
-    let v = frame_json(&img, &[]);
-    let verticals: u64 = v["lines"]["by_class"].as_array().unwrap()[3..]
-        .iter()
-        .map(|x| x.as_u64().unwrap())
-        .sum();
-    assert!(verticals >= 2, "{v}");
-    assert!(v["vanishing_point"].is_null(), "{v}");
-}
-
-#[test]
-fn odd_images_are_analysed() {
-    // 1x1, 8x8, 16-bit, 4-channel and grey images: no crash, valid output.
-    for (w, h, typ) in [
-        (1, 1, core::CV_8UC3),
-        (8, 8, core::CV_8UC3),
-        (333, 211, core::CV_16UC3),
-        (320, 240, core::CV_8UC4),
-        (320, 240, core::CV_8UC1),
-    ] {
-        let img = Mat::new_rows_cols_with_default(h, w, typ, Scalar::all(100.0)).unwrap();
-        let v = frame_json(&img, &[]);
-        assert_eq!(v["suggestion"], "search");
-    }
-}
-
-#[test]
-fn bad_inputs_fail_with_one_line_and_code_3() {
-    let dir = tempfile::tempdir().unwrap();
-    let missing = dir.path().join("nope.png");
-    assert_fails(
-        &run(&["frame", missing.to_str().unwrap()]),
-        3,
-        "cannot read",
-    );
-    let empty = dir.path().join("empty.png");
-    std::fs::write(&empty, b"").unwrap();
-    assert_fails(&run(&["frame", empty.to_str().unwrap()]), 3, "empty");
-    let text = dir.path().join("notes.png");
-    std::fs::write(&text, b"this is not an image\n").unwrap();
-    assert_fails(
-        &run(&["frame", text.to_str().unwrap()]),
-        3,
-        "not a readable image",
-    );
-    assert_fails(
-        &run(&["frame", dir.path().to_str().unwrap()]),
-        3,
-        "directory",
-    );
-}
-
-#[test]
-fn invalid_option_values_fail_with_code_2() {
-    let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("in.png");
-    write_image(&input, &face_below_edge(64, 64, (5, 30), (60, 30)));
-    let p = input.to_str().unwrap();
-    for (flag, value, needle) in [
-        ("--hfov-deg", "0", "--hfov-deg"),
-        ("--hfov-deg", "180", "--hfov-deg"),
-        ("--tilt-deg", "90", "--tilt-deg"),
-        ("--tilt-deg", "-5", "--tilt-deg"),
-        ("--camera-height-m", "-1", "--camera-height-m"),
-        ("--hough-votes", "nan", "--hough-votes"),
-    ] {
-        let out = run(&["frame", p, flag, value]);
-        assert_fails(&out, 2, needle);
-    }
-}
-
-#[test]
-fn unwritable_png_path_fails_with_code_4() {
-    let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("in.png");
-    write_image(&input, &face_below_edge(64, 64, (5, 30), (60, 30)));
-    let out = run(&[
-        "frame",
-        input.to_str().unwrap(),
-        "--png",
-        "/proc/rovvision/out.png",
-    ]);
-    assert_fails(&out, 4, "cannot write");
 }
 
 #[test]

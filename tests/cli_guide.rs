@@ -1,4 +1,4 @@
-//! `rovvision guide` end to end on the bundled fixture clip, and its errors.
+//! `rovvision guide` end to end on the bundled fixture clip; its errors are in tests/bad_input.rs.
 
 mod common;
 
@@ -205,94 +205,6 @@ fn rerun_replaces_the_old_summary() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary.get("stale").is_none());
     assert_eq!(summary["frames_analysed"], 3);
-}
-
-#[test]
-fn bad_videos_fail_with_one_line_and_code_3() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let out = d.join("out");
-    let o = out.to_str().unwrap();
-    assert_fails(
-        &run(&["guide", d.join("missing.mp4").to_str().unwrap(), "--out", o]),
-        3,
-        "cannot read",
-    );
-    let empty = d.join("empty.mp4");
-    std::fs::write(&empty, b"").unwrap();
-    assert_fails(
-        &run(&["guide", empty.to_str().unwrap(), "--out", o]),
-        3,
-        "empty",
-    );
-    let text = d.join("notes.mp4");
-    std::fs::write(&text, "not a video at all\n".repeat(100)).unwrap();
-    assert_fails(
-        &run(&["guide", text.to_str().unwrap(), "--out", o]),
-        3,
-        "video",
-    );
-    // Cut at half: the index (moov) of an OpenCV-written mp4 is at the end.
-    let bytes = std::fs::read(fixture("module_sweep.mp4")).unwrap();
-    let cut = d.join("cut.mp4");
-    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    assert_fails(
-        &run(&["guide", cut.to_str().unwrap(), "--out", o]),
-        3,
-        "video",
-    );
-    assert_fails(
-        &run(&["guide", d.to_str().unwrap(), "--out", o]),
-        3,
-        "directory",
-    );
-    // Nothing that looks like a finished run was left.
-    assert!(!out.join("summary.json").exists());
-}
-
-#[test]
-fn unwritable_outputs_fail_with_code_4() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("a-file");
-    std::fs::write(&file, b"x").unwrap();
-    let video = fixture("module_sweep.mp4");
-    assert_fails(
-        &run(&[
-            "guide",
-            video.to_str().unwrap(),
-            "--out",
-            file.to_str().unwrap(),
-        ]),
-        4,
-        "not a directory",
-    );
-    assert_fails(
-        &run(&[
-            "guide",
-            video.to_str().unwrap(),
-            "--out",
-            "/proc/rovvision-out",
-        ]),
-        4,
-        "cannot create",
-    );
-}
-
-#[test]
-fn invalid_guide_options_fail_with_code_2() {
-    let video = fixture("module_sweep.mp4");
-    let v = video.to_str().unwrap();
-    for args in [
-        vec!["guide", v, "--stride", "0"],
-        vec!["guide", v, "--stride", "-1"],
-        vec!["guide", v, "--start", "-3"],
-        vec!["guide", v, "--start", "2", "--end", "1"],
-        vec!["guide", v, "--hfov-deg", "200"],
-    ] {
-        let o = run(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-        assert!(!stderr(&o).contains("panicked"));
-    }
 }
 
 #[test]

@@ -7,11 +7,10 @@ pub mod synth;
 
 use crate::cli::{FrameArgs, GuideArgs};
 use anyhow::{Context, Result};
-use opencv::core::{Mat, Size};
 use opencv::imgcodecs;
-use opencv::imgproc;
 use opencv::prelude::*;
 use rovvision::annotate;
+use rovvision::capture::{self, capture_stderr};
 use rovvision::error::{check_input_file, exit, input_error, usage_error};
 use rovvision::interrupt;
 use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
@@ -47,11 +46,19 @@ pub fn frame(args: &FrameArgs) -> Result<i32> {
     let path = &args.image;
     let shown = path.display();
     check_input_file(path, "image")?;
-    let raw = imgcodecs::imread(path.as_os_str(), imgcodecs::IMREAD_UNCHANGED)
-        .map_err(|e| input_error(format!("cannot decode {shown}: {}", e.message)))?;
+    // libpng prints its own "libpng error: ..." line: fold it into ours.
+    let (decoded, said) =
+        capture_stderr(|| imgcodecs::imread(path.as_os_str(), imgcodecs::IMREAD_UNCHANGED));
+    let said = capture::one_line(&said);
+    let raw = decoded.map_err(|e| input_error(decode_failure(path, &e.message)))?;
     if raw.empty() {
+        let detail = if said.is_empty() {
+            String::new()
+        } else {
+            format!(": {said}")
+        };
         return Err(input_error(format!(
-            "{shown} is not a readable image (unknown format or damaged)"
+            "{shown} is not a readable image (unknown format or damaged{detail})"
         )));
     }
     let bgr = to_bgr8(&raw).map_err(|e| input_error(format!("{shown}: {e}")))?;
@@ -74,6 +81,21 @@ pub fn frame(args: &FrameArgs) -> Result<i32> {
     };
     print_stdout(&(text + "\n"))?;
     Ok(exit::OK)
+}
+
+/// Why OpenCV's imread threw, in words.
+fn decode_failure(path: &Path, opencv_message: &str) -> String {
+    let shown = path.display();
+    if opencv_message.contains("CV_IO_MAX_IMAGE_PIXELS") {
+        let size = image::image_dimensions(path)
+            .map(|(w, h)| format!(" ({w}x{h})"))
+            .unwrap_or_default();
+        return format!(
+            "{shown} declares an image too large to decode{size}: over 2^30 pixels, \
+OpenCV's limit (environment variable CV_IO_MAX_IMAGE_PIXELS)"
+        );
+    }
+    format!("cannot decode {shown}: {}", opencv_message.trim())
 }
 
 #[derive(Serialize)]
@@ -216,15 +238,6 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
                     ));
                 }
                 if let Some(v) = video.as_mut() {
-                    if canvas.cols() as u32 != info.width || canvas.rows() as u32 != info.height {
-                        let mut resized = Mat::default();
-                        imgproc::resize_def(
-                            &canvas,
-                            &mut resized,
-                            Size::new(info.width as i32, info.height as i32),
-                        )?;
-                        canvas = resized;
-                    }
                     v.write(&canvas)?;
                 }
             }
