@@ -39,6 +39,79 @@ pub enum Command {
     Sim(SimArgs),
     /// Benchmark: decode-only frames/s against guide's, per-stage times, CPU per frame, peak memory.
     Bench(BenchArgs),
+    /// Analyse many videos: one output folder each, resumable, shardable across array jobs.
+    Batch(BatchArgs),
+    /// Compare two guide output folders frame by frame (guidance and annotated images); exit 1 on a difference.
+    Diff(DiffArgs),
+}
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Exit codes: 0 no difference beyond the tolerances, 1 a regression \
+(listed; difference images written), 2 invalid usage, 3 a folder or file cannot be read."
+)]
+pub struct DiffArgs {
+    /// The expected (golden) guide output folder, or its guidance.jsonl.
+    pub expected: PathBuf,
+    /// The folder of the run under test, or its guidance.jsonl.
+    pub actual: PathBuf,
+    /// Largest difference of psi and yaw correction, degrees.
+    #[arg(long, default_value_t = 0.5)]
+    pub angle_tol_deg: f64,
+    /// Largest difference of the lateral offset, pixels.
+    #[arg(long, default_value_t = 5.0)]
+    pub px_tol: f64,
+    /// Largest difference of the vanishing point, pixels.
+    #[arg(long, default_value_t = 25.0)]
+    pub vp_tol_px: f64,
+    /// Label boxes match at this intersection over union or more.
+    #[arg(long, default_value_t = 0.5)]
+    pub label_iou: f64,
+    /// Largest RMS difference of annotated PNGs (0-255 scale, all channels).
+    #[arg(long, default_value_t = 3.0)]
+    pub image_rms: f64,
+    /// Where difference images go (default: ACTUAL/diff).
+    #[arg(long, value_name = "DIR")]
+    pub diff_dir: Option<PathBuf>,
+    /// Differences listed at most.
+    #[arg(long, default_value_t = 40)]
+    pub max_lines: usize,
+}
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Exit codes: 0 every video done (or done before with the same options), \
+1 some video failed or is partial (see batch.json), 2 invalid usage, 130/143 interrupted.\n\n\
+Shards default from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) and SLURM_ARRAY_TASK_COUNT, \
+JOB_COMPLETION_INDEX (Kubernetes Indexed Jobs) or AWS_BATCH_JOB_ARRAY_INDEX; with the last two \
+give --shard-count."
+)]
+pub struct BatchArgs {
+    /// Videos and directories (searched recursively for video file extensions).
+    pub inputs: Vec<PathBuf>,
+    /// Also read input paths from this file, one a line (# comments and blank lines skipped).
+    #[arg(long, value_name = "LIST")]
+    pub files_from: Option<PathBuf>,
+    /// Output directory: one folder per video (<name>-<hash of path, size and options>) and batch.json.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Skip videos done before with the same options and redo partial ones (the default).
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
+    /// Redo every video, done or not.
+    #[arg(long)]
+    pub force: bool,
+    /// Videos analysed at the same time (each gets cores / jobs workers unless --threads is given).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: u64,
+    /// Take every N-th video of the sorted list from this index (0-based).
+    #[arg(long, value_name = "I")]
+    pub shard_index: Option<u64>,
+    /// Number of shards the list is split into.
+    #[arg(long, value_name = "N")]
+    pub shard_count: Option<u64>,
+    #[command(flatten)]
+    pub run: GuideRunArgs,
 }
 
 #[derive(Args, Debug)]
@@ -150,6 +223,14 @@ pub struct GuideArgs {
     /// Output directory (created if missing). Default: <video name>.rovvision in the current directory.
     #[arg(long, short)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub run: GuideRunArgs,
+}
+
+/// Everything about a guide run but its input and output: shared by
+/// `guide` and `batch`.
+#[derive(Args, Debug, Clone)]
+pub struct GuideRunArgs {
     /// Analyse every N-th frame (1 = every frame).
     #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = at_least_one)]
     pub stride: u64,
@@ -172,6 +253,13 @@ pub struct GuideArgs {
     pub workers: WorkerArgs,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
+}
+
+impl std::ops::Deref for GuideArgs {
+    type Target = GuideRunArgs;
+    fn deref(&self) -> &GuideRunArgs {
+        &self.run
+    }
 }
 
 /// How many frames are analysed at once.
@@ -223,7 +311,7 @@ fn non_negative(s: &str) -> Result<f64, String> {
 /// Camera model and every thesis parameter, with the thesis defaults.
 /// Pixel sizes are stated for a 720-pixel-high frame and scaled with the
 /// frame height unless --no-scale is given.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct AnalysisArgs {
     /// Camera horizontal field of view, degrees (0 < hfov < 180). Sets f = (w/2)/tan(hfov/2).
     #[arg(

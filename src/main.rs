@@ -27,6 +27,11 @@ fn main() {
         Command::Eval(args) => commands::eval::eval(args),
         Command::Sim(args) => commands::sim::sim(args),
         Command::Bench(args) => commands::bench::bench(args),
+        Command::Diff(args) => commands::diff::diff(args),
+        Command::Batch(args) => {
+            rovvision::interrupt::install();
+            commands::batch::batch(args)
+        }
     };
     let code = match result {
         Ok(code) => code,

@@ -58,6 +58,10 @@ pub struct DecodeStats {
     pub stopped: bool,
 }
 
+/// Frames handed to consumers by every run in this process, for progress
+/// displays that span several runs (`batch`).
+pub static FRAMES_DELIVERED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 /// Set from anywhere (a signal handler, the consumer) to stop decoding;
 /// frames already decoded are still analysed and delivered.
 pub type StopFlag = AtomicBool;
@@ -144,6 +148,7 @@ pub fn run_frames(
             waiting.insert(seq, result);
             while let Some(result) = waiting.remove(&next) {
                 next += 1;
+                FRAMES_DELIVERED.fetch_add(1, Ordering::Relaxed);
                 if let Err(e) = consume(&result) {
                     consumer_failed.store(true, Ordering::SeqCst);
                     failure = Some(e);

@@ -1,5 +1,6 @@
 //! Golden tests: the annotated PNG and the guidance JSON of fixture frames
-//! against committed expectations, within a tolerance that allows for
+//! against committed expectations (through `rovvision diff` and a finer
+//! field-by-field comparison), within a tolerance that allows for
 //! decoder and floating-point differences but not for a moved line.
 //!
 //! After an intended change, look at the new PNGs, then bless them:
@@ -117,26 +118,35 @@ fn golden_frame(frame: u64, start: &str, end: &str) {
     let got: Value = serde_json::from_str(lines[0]).unwrap();
     assert_eq!(got["frame"], frame);
     let png = out.join("frames").join(format!("frame_{frame:06}.png"));
-    let golden_dir = fixture("golden");
-    let want_json = golden_dir.join(format!("frame_{frame:06}.json"));
-    let want_png = golden_dir.join(format!("frame_{frame:06}.png"));
+    // The golden data is a `guide` output folder of one frame, so the
+    // same `rovvision diff` a team would run in CI checks it.
+    let golden_dir = fixture("golden").join(format!("frame_{frame:06}"));
+    let want_jsonl = golden_dir.join("guidance.jsonl");
+    let want_png = golden_dir
+        .join("frames")
+        .join(format!("frame_{frame:06}.png"));
     if std::env::var_os("ROVVISION_BLESS").is_some() {
-        std::fs::create_dir_all(&golden_dir).unwrap();
-        std::fs::write(
-            &want_json,
-            serde_json::to_string_pretty(&got).unwrap() + "\n",
-        )
-        .unwrap();
+        std::fs::create_dir_all(want_png.parent().unwrap()).unwrap();
+        std::fs::write(&want_jsonl, lines[0].to_string() + "\n").unwrap();
         std::fs::copy(&png, &want_png).unwrap();
         return;
     }
-    let want: Value = serde_json::from_str(&std::fs::read_to_string(&want_json).unwrap()).unwrap();
+    let d = run(&["diff", golden_dir.to_str().unwrap(), out.to_str().unwrap()]);
+    assert_eq!(
+        d.status.code(),
+        Some(0),
+        "rovvision diff against {}:\n{}{}",
+        golden_dir.display(),
+        String::from_utf8_lossy(&d.stdout),
+        stderr(&d)
+    );
+    let want: Value = serde_json::from_str(&std::fs::read_to_string(&want_jsonl).unwrap()).unwrap();
     let mut errors = Vec::new();
     compare("", &got, &want, "", &mut errors);
     assert!(
         errors.is_empty(),
         "frame {frame} JSON differs from {}:\n{}",
-        want_json.display(),
+        want_jsonl.display(),
         errors.join("\n")
     );
     if let Err(e) = compare_png(&png, &want_png) {

@@ -1,6 +1,8 @@
 //! The subcommands: options in, files and exit codes out.
 
+pub mod batch;
 pub mod bench;
+pub mod diff;
 pub mod eval;
 pub mod sim;
 pub mod synth;

@@ -1,0 +1,518 @@
+//! `rovvision batch`: many videos, one output folder each, resumable,
+//! shardable across a cluster, one bad file never stopping the others.
+
+use crate::cli::{BatchArgs, GuideArgs};
+use anyhow::{Context, Result};
+use rovvision::error::{exit, exit_code_of, usage_error};
+use rovvision::interrupt;
+use rovvision::output::write_atomic;
+use rovvision::runner::FRAMES_DELIVERED;
+use serde::Serialize;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// File extensions taken as video when a directory is searched.
+pub const VIDEO_EXTENSIONS: [&str; 14] = [
+    "mp4", "m4v", "mov", "mkv", "avi", "mpg", "mpeg", "ts", "mts", "m2ts", "webm", "wmv", "flv",
+    "3gp",
+];
+
+/// Written last, atomically, into a video's folder when its run is complete.
+pub const DONE_MARKER: &str = "done.json";
+pub const BATCH_SUMMARY: &str = "batch.json";
+
+fn is_video(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| VIDEO_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read directory {}", dir.display()))?;
+    for entry in entries {
+        let path = entry?.path();
+        if path.is_dir() {
+            walk(&path, out)?;
+        } else if is_video(&path) {
+            out.push(path);
+        }
+    }
+    Ok(())
+}
+
+/// The work list: files as given, directories searched recursively by
+/// extension, `--files-from` lines; sorted by path text and deduplicated,
+/// so every machine given the same inputs sees the same list.
+pub fn work_list(inputs: &[PathBuf], files_from: Option<&Path>) -> Result<Vec<PathBuf>> {
+    let mut given: Vec<PathBuf> = inputs.to_vec();
+    if let Some(list) = files_from {
+        let text = std::fs::read_to_string(list).map_err(|e| {
+            usage_error(format!("cannot read --files-from {}: {e}", list.display()))
+        })?;
+        given.extend(
+            text.lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty() && !l.starts_with('#'))
+                .map(PathBuf::from),
+        );
+    }
+    let mut out = Vec::new();
+    for path in given {
+        if path.is_dir() {
+            walk(&path, &mut out).map_err(|e| usage_error(format!("{e:#}")))?;
+        } else {
+            // Missing or unreadable files stay in the list and fail there,
+            // reported with the others.
+            out.push(path);
+        }
+    }
+    out.sort_by(|a, b| a.as_os_str().cmp(b.as_os_str()));
+    out.dedup();
+    Ok(out)
+}
+
+/// This task's share of the list: every `count`-th item from `index`.
+pub fn shard<T: Clone>(items: &[T], index: u64, count: u64) -> Vec<T> {
+    items
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i as u64 % count == index)
+        .map(|(_, v)| v.clone())
+        .collect()
+}
+
+fn env_u64(name: &str) -> Result<Option<u64>> {
+    match std::env::var(name) {
+        Ok(v) => v
+            .trim()
+            .parse()
+            .map(Some)
+            .map_err(|_| usage_error(format!("{name}={v} is not a whole number"))),
+        Err(_) => Ok(None),
+    }
+}
+
+/// `(index, count)` from the options, or from the array-job variables of
+/// Slurm, Kubernetes Indexed Jobs or AWS Batch; `(0, 1)` when none is set.
+pub fn shard_spec(index: Option<u64>, count: Option<u64>) -> Result<(u64, u64)> {
+    let (index, count) = match index {
+        Some(i) => (i, count),
+        None => {
+            if let Some(task) = env_u64("SLURM_ARRAY_TASK_ID")? {
+                // Arrays may start at 1 (--array=1-10): index from the minimum.
+                let min = env_u64("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+                let n = match count {
+                    Some(n) => Some(n),
+                    None => env_u64("SLURM_ARRAY_TASK_COUNT")?,
+                };
+                (task.saturating_sub(min), n)
+            } else if let Some(i) = env_u64("JOB_COMPLETION_INDEX")? {
+                (i, count)
+            } else if let Some(i) = env_u64("AWS_BATCH_JOB_ARRAY_INDEX")? {
+                (i, count)
+            } else {
+                (0, Some(count.unwrap_or(1)))
+            }
+        }
+    };
+    let count = count.ok_or_else(|| {
+        usage_error(format!(
+            "shard index {index} given (option or array-job variable) but no shard count: add --shard-count N"
+        ))
+    })?;
+    if count == 0 || index >= count {
+        return Err(usage_error(format!(
+            "shard index {index} is not below the shard count {count}"
+        )));
+    }
+    Ok((index, count))
+}
+
+/// FNV-1a, 64 bit: stable across machines and Rust versions, unlike std's
+/// hasher.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// `<file stem>-<8 hex digits>`: the digits hash the path as listed, the
+/// file's size and the options, so equal names in different folders and
+/// runs with other options never share a folder.
+pub fn folder_name(video: &Path, size: u64, options: &str) -> String {
+    let stem = video
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "video".into());
+    let safe: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let mut key = video.as_os_str().as_encoded_bytes().to_vec();
+    key.push(0);
+    key.extend(size.to_string().bytes());
+    key.push(0);
+    key.extend(options.bytes());
+    format!("{safe}-{:08x}", fnv1a(&key) as u32)
+}
+
+#[derive(Serialize, Clone, Debug)]
+struct Outcome {
+    video: String,
+    folder: Option<String>,
+    /// done, skipped (done earlier with the same options), partial, failed
+    /// or not_run (interrupted before it).
+    status: &'static str,
+    exit_code: Option<i32>,
+    frames_analysed: u64,
+    frames_failed: u64,
+    suggestions: BTreeMap<String, u64>,
+    seconds: f64,
+    error: Option<String>,
+}
+
+fn read_summary(dir: &Path) -> Option<Value> {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()
+}
+
+fn fill_from_summary(o: &mut Outcome, dir: &Path) {
+    if let Some(s) = read_summary(dir) {
+        o.frames_analysed = s["frames_analysed"].as_u64().unwrap_or(0);
+        o.frames_failed =
+            s["frames_failed"].as_u64().unwrap_or(0) + s["decode_failures"].as_u64().unwrap_or(0);
+        if let Some(map) = s["suggestions"].as_object() {
+            o.suggestions = map
+                .iter()
+                .filter_map(|(k, v)| Some((k.clone(), v.as_u64()?)))
+                .filter(|(_, v)| *v > 0)
+                .collect();
+        }
+        if o.error.is_none() {
+            o.error = s["incomplete_reason"].as_str().map(str::to_string);
+        }
+    }
+}
+
+fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outcome {
+    let started = Instant::now();
+    let mut outcome = Outcome {
+        video: video.display().to_string(),
+        folder: None,
+        status: "failed",
+        exit_code: None,
+        frames_analysed: 0,
+        frames_failed: 0,
+        suggestions: BTreeMap::new(),
+        seconds: 0.0,
+        error: None,
+    };
+    let size = match std::fs::metadata(video) {
+        Ok(m) => m.len(),
+        Err(e) => {
+            outcome.error = Some(format!("cannot read {}: {e}", video.display()));
+            outcome.exit_code = Some(exit::INPUT);
+            return outcome;
+        }
+    };
+    let name = folder_name(video, size, options);
+    let dir = args.out.join(&name);
+    outcome.folder = Some(name);
+    let marker = dir.join(DONE_MARKER);
+    let done_before = std::fs::read_to_string(&marker)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .is_some_and(|v| v["options"].as_str() == Some(options));
+    if done_before && !args.force {
+        outcome.status = "skipped";
+        outcome.exit_code = Some(exit::OK);
+        fill_from_summary(&mut outcome, &dir);
+        return outcome;
+    }
+    // A marker from an earlier run must not outlive a redo that fails.
+    let _ = std::fs::remove_file(&marker);
+    let mut run = args.run.clone();
+    run.quiet = true;
+    if run.workers.threads.is_none() {
+        run.workers.threads = Some(threads);
+    }
+    let guide_args = GuideArgs {
+        video: video.to_path_buf(),
+        out: Some(dir.clone()),
+        run,
+    };
+    let code = match super::guide(&guide_args) {
+        Ok(code) => code,
+        Err(err) => {
+            let msg = err
+                .chain()
+                .map(|e| e.to_string())
+                .collect::<Vec<_>>()
+                .join(": ");
+            outcome.error = Some(msg.replace('\n', " "));
+            exit_code_of(&err)
+        }
+    };
+    outcome.exit_code = Some(code);
+    outcome.seconds = started.elapsed().as_secs_f64();
+    fill_from_summary(&mut outcome, &dir);
+    outcome.status = match code {
+        exit::OK => {
+            let doc = serde_json::json!({
+                "video": video.display().to_string(),
+                "size": size,
+                "options": options,
+                "tool_version": env!("CARGO_PKG_VERSION"),
+            });
+            match write_atomic(&marker, doc.to_string().as_bytes()) {
+                Ok(()) => "done",
+                Err(e) => {
+                    outcome.error = Some(format!("{e:#}"));
+                    "failed"
+                }
+            }
+        }
+        exit::PARTIAL => "partial",
+        c if c > 128 => "interrupted",
+        _ => "failed",
+    };
+    outcome
+}
+
+fn print_table(outcomes: &[Outcome]) -> String {
+    let mut t = format!(
+        "{:<40} {:>11} {:>8} {:>8} {:>8}  {}\n",
+        "video", "status", "frames", "failures", "seconds", "suggestions"
+    );
+    for o in outcomes {
+        let mut name = o.video.clone();
+        if name.chars().count() > 40 {
+            name = format!(
+                "...{}",
+                name.chars()
+                    .rev()
+                    .take(37)
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev()
+                    .collect::<String>()
+            );
+        }
+        let sugg: Vec<String> = o
+            .suggestions
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        t += &format!(
+            "{:<40} {:>11} {:>8} {:>8} {:>8.1}  {}\n",
+            name,
+            o.status,
+            o.frames_analysed,
+            o.frames_failed,
+            o.seconds,
+            if let Some(e) = &o.error {
+                format!("{} [{}]", sugg.join(", "), e)
+            } else {
+                sugg.join(", ")
+            }
+        );
+    }
+    t
+}
+
+pub fn batch(args: &BatchArgs) -> Result<i32> {
+    args.run.analysis.params().validate().map_err(usage_error)?;
+    if args.inputs.is_empty() && args.files_from.is_none() {
+        return Err(usage_error(
+            "no inputs: give videos, directories or --files-from LIST",
+        ));
+    }
+    let (index, count) = shard_spec(args.shard_index, args.shard_count)?;
+    let all = work_list(&args.inputs, args.files_from.as_deref())?;
+    let mine = shard(&all, index, count);
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        rovvision::error::output_error(format!("cannot create {}: {e}", args.out.display()))
+    })?;
+    let options = serde_json::to_string(&serde_json::json!({
+        "stride": args.run.stride,
+        "start_s": args.run.start,
+        "end_s": args.run.end,
+        "png_every": args.run.png_every,
+        "video_out": args.run.video_out,
+        "params": args.run.analysis.params(),
+        "tool_version": env!("CARGO_PKG_VERSION"),
+    }))?;
+    let jobs = args.jobs.clamp(1, mine.len().max(1) as u64) as usize;
+    // Share the cores: each of the jobs gets its part for its workers.
+    let threads = (rovvision::runner::default_threads() / jobs).max(1) as u64;
+    let shown = !args.run.quiet;
+    let terminal = shown && std::io::stderr().is_terminal();
+    if shown {
+        eprintln!(
+            "rovvision batch: {} of {} videos (shard {index}/{count}), {jobs} at a time -> {}",
+            mine.len(),
+            all.len(),
+            args.out.display()
+        );
+    }
+
+    let started = Instant::now();
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let outcomes: Mutex<Vec<Option<Outcome>>> = Mutex::new(vec![None; mine.len()]);
+    let frames_at_start = FRAMES_DELIVERED.load(Ordering::Relaxed);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| loop {
+                if interrupt::STOP.load(Ordering::SeqCst) {
+                    break;
+                }
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(video) = mine.get(i) else { break };
+                let o = process(args, video, &options, threads);
+                let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
+                if shown {
+                    if terminal {
+                        eprint!("\r\x1b[2K");
+                    }
+                    eprintln!(
+                        "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
+                        mine.len(),
+                        o.status,
+                        o.video,
+                        o.frames_analysed,
+                        o.seconds,
+                        o.error
+                            .as_ref()
+                            .map_or(String::new(), |e| format!(" ({e})"))
+                    );
+                }
+                outcomes.lock().unwrap()[i] = Some(o);
+            });
+        }
+        if terminal {
+            // A progress line: videos, frames, frames/s and an estimate of
+            // the time left from the videos finished so far.
+            scope.spawn(|| {
+                while finished.load(Ordering::SeqCst) < mine.len()
+                    && !interrupt::STOP.load(Ordering::SeqCst)
+                {
+                    std::thread::sleep(std::time::Duration::from_millis(500));
+                    let done = finished.load(Ordering::SeqCst);
+                    let frames = FRAMES_DELIVERED.load(Ordering::Relaxed) - frames_at_start;
+                    let secs = started.elapsed().as_secs_f64();
+                    let eta = if done > 0 {
+                        format!(
+                            ", about {:.0} s left",
+                            secs / done as f64 * (mine.len() - done) as f64
+                        )
+                    } else {
+                        String::new()
+                    };
+                    eprint!(
+                        "\r\x1b[2Krovvision batch: {done}/{} videos, {frames} frames, {:.1} frames/s{eta}",
+                        mine.len(),
+                        frames as f64 / secs.max(1e-9)
+                    );
+                }
+            });
+        }
+    });
+    if terminal {
+        eprint!("\r\x1b[2K");
+    }
+
+    let outcomes: Vec<Outcome> = outcomes
+        .into_inner()
+        .unwrap()
+        .into_iter()
+        .zip(&mine)
+        .map(|(o, v)| {
+            o.unwrap_or_else(|| Outcome {
+                video: v.display().to_string(),
+                folder: None,
+                status: "not_run",
+                exit_code: None,
+                frames_analysed: 0,
+                frames_failed: 0,
+                suggestions: BTreeMap::new(),
+                seconds: 0.0,
+                error: Some("interrupted before it started".into()),
+            })
+        })
+        .collect();
+    let ok = outcomes
+        .iter()
+        .all(|o| o.status == "done" || o.status == "skipped");
+    let summary = serde_json::json!({
+        "tool": {"name": "rovvision", "version": env!("CARGO_PKG_VERSION")},
+        "shard_index": index,
+        "shard_count": count,
+        "videos_listed": all.len(),
+        "videos_in_shard": mine.len(),
+        "all_done": ok,
+        "interrupted": interrupt::received().is_some(),
+        "wall_s": started.elapsed().as_secs_f64(),
+        "videos": outcomes,
+    });
+    let name = if count > 1 {
+        format!("batch.shard-{index}-of-{count}.json")
+    } else {
+        BATCH_SUMMARY.to_string()
+    };
+    let mut bytes = serde_json::to_vec_pretty(&summary)?;
+    bytes.push(b'\n');
+    write_atomic(&args.out.join(name), &bytes)?;
+    if shown {
+        eprint!("{}", print_table(&outcomes));
+    }
+    Ok(match interrupt::received() {
+        Some(sig) => interrupt::exit_code(sig),
+        None if ok => exit::OK,
+        None => exit::INTERNAL,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_list() {
+        let items: Vec<u32> = (0..23).collect();
+        let mut seen: Vec<u32> = (0..4).flat_map(|i| shard(&items, i, 4)).collect();
+        seen.sort();
+        assert_eq!(seen, items);
+        assert_eq!(shard(&items, 1, 4), vec![1, 5, 9, 13, 17, 21]);
+    }
+
+    #[test]
+    fn folder_names_differ_for_equal_names_and_other_options() {
+        let a = folder_name(Path::new("day1/dive.mp4"), 100, "{}");
+        let b = folder_name(Path::new("day2/dive.mp4"), 100, "{}");
+        let c = folder_name(Path::new("day1/dive.mp4"), 100, "{\"stride\":2}");
+        assert!(a.starts_with("dive-") && a.len() == "dive-".len() + 8);
+        assert_ne!(a, b);
+        assert_ne!(a, c);
+        assert_eq!(a, folder_name(Path::new("day1/dive.mp4"), 100, "{}"));
+        assert_eq!(fnv1a(b"a"), 0xaf63dc4c8601ec8c);
+    }
+
+    #[test]
+    fn explicit_shard_needs_a_count_below_it() {
+        assert_eq!(shard_spec(Some(2), Some(3)).unwrap(), (2, 3));
+        assert!(shard_spec(Some(3), Some(3)).is_err());
+        assert!(shard_spec(Some(0), Some(0)).is_err());
+    }
+}
