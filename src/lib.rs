@@ -21,4 +21,5 @@ pub mod runner;
 pub mod scene;
 pub mod stages;
 pub mod synth;
+pub mod timeline;
 pub mod video;

@@ -36,6 +36,8 @@ pub struct VideoSource {
     info: VideoInfo,
     /// The first frame, decoded at open to prove the file is a video.
     pending: Option<(Mat, f64)>,
+    /// Time of the last frame handed out, to keep times increasing.
+    last_pts: Option<f64>,
     next_index: u64,
     /// Reads that failed before a later one succeeded.
     pub failed_reads: u64,
@@ -96,6 +98,7 @@ impl VideoSource {
             cap,
             info,
             pending: Some((first, pts)),
+            last_pts: Some(pts),
             next_index: 0,
             failed_reads: 0,
         })
@@ -105,12 +108,27 @@ impl VideoSource {
         &self.info
     }
 
-    fn pts(&self, index: u64) -> f64 {
-        match self.cap.get(videoio::CAP_PROP_POS_MSEC) {
-            Ok(v) if v.is_finite() && v >= 0.0 => v,
-            _ if self.info.fps > 0.0 => index as f64 * 1000.0 / self.info.fps,
-            _ => 0.0,
-        }
+    fn pts(&mut self, index: u64) -> f64 {
+        let interval = if self.info.fps > 0.0 {
+            1000.0 / self.info.fps
+        } else {
+            40.0
+        };
+        let raw = match self.cap.get(videoio::CAP_PROP_POS_MSEC) {
+            Ok(v) if v.is_finite() && v >= 0.0 => Some(v),
+            _ => None,
+        };
+        // Frames the decoder flushes at the end of a stream with B-frames
+        // report 0: a time that does not advance is taken as one frame
+        // interval after the last.
+        let pts = match (raw, self.last_pts) {
+            (Some(v), Some(last)) if v <= last => last + interval,
+            (Some(v), _) => v,
+            (None, Some(last)) => last + interval,
+            (None, None) => index as f64 * interval,
+        };
+        self.last_pts = Some(pts);
+        pts
     }
 
     /// Moves to the next frame (decoding it); `None` at the end of the

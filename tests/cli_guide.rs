@@ -307,3 +307,34 @@ fn bench_prints_decode_and_guide_figures() {
     assert_eq!(passes[2]["threads"], 1);
     assert!(doc["guide_over_decode"].as_f64().unwrap().is_finite());
 }
+
+#[test]
+fn guide_writes_a_timeline_and_a_self_contained_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = run(&[
+        "guide",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--png-every",
+        "8",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let plot = image::open(out.join("timeline.png")).unwrap();
+    assert!(plot.width() >= 800 && plot.height() >= 400);
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    // The plot and the six keyframes (frames 0, 8, ..., 40), inline.
+    assert_eq!(
+        page.matches("src=\"data:image/png;base64,").count(),
+        7,
+        "{}",
+        &page[..400.min(page.len())]
+    );
+    assert!(!page.contains("http://") && !page.contains("https://"));
+    assert!(page.contains("module_sweep.mp4") && page.contains("rotate_left"));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["outputs"]["report"], "report.html");
+}

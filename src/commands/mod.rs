@@ -22,6 +22,7 @@ use rovvision::report::GuidanceLine;
 use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions};
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
+use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -142,6 +143,42 @@ struct Outputs {
     guidance: &'static str,
     frames: Vec<String>,
     video: Option<&'static str>,
+    timeline: &'static str,
+    report: &'static str,
+}
+
+/// `timeline.png` and `report.html`: the plot of the run and a page with
+/// the key figures, the plot and up to 12 keyframes, all inline.
+fn write_report(
+    out: &OutputDir,
+    points: &[TimelinePoint],
+    frames: &[String],
+    offset_unit: &str,
+    facts: &[(String, String)],
+    title: &str,
+) -> Result<()> {
+    let plot = timeline::draw(points, offset_unit)?;
+    let plot_png = output::encode_png(&plot)?;
+    output::write_atomic(&out.path("timeline.png"), &plot_png)?;
+    let picks: Vec<&String> = if frames.len() <= 12 {
+        frames.iter().collect()
+    } else {
+        (0..12)
+            .map(|i| &frames[i * (frames.len() - 1) / 11])
+            .collect()
+    };
+    let mut keyframes = Vec::new();
+    for rel in picks {
+        let img = imgcodecs::imread(out.path(rel).as_os_str(), imgcodecs::IMREAD_COLOR)?;
+        if img.empty() {
+            continue;
+        }
+        let thumb = timeline::thumbnail(&img, 320)?;
+        keyframes.push((rel.clone(), output::encode_png(&thumb)?));
+    }
+    let page = timeline::html(title, facts, &plot_png, &keyframes);
+    output::write_atomic(&out.path("report.html"), page.as_bytes())?;
+    Ok(())
 }
 
 fn default_out_dir(video: &Path) -> PathBuf {
@@ -203,6 +240,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     let mut first_error: Option<String> = None;
     let mut last_progress = Instant::now();
     let mut stage_sum = [0.0f64; 7];
+    let mut timeline_points = Vec::new();
 
     let stats = run_frames(
         &mut source,
@@ -224,6 +262,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             }
             let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
             jsonl.write(&line)?;
+            timeline_points.push(TimelinePoint::of(&line));
             *counts.entry(analysis.suggestion.as_str()).or_default() += 1;
             let want_png = args.png_every > 0 && analysed % args.png_every == 0;
             if want_png || video.is_some() {
@@ -339,8 +378,57 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             guidance: GUIDANCE_FILE,
             frames: frames_written,
             video: args.video_out.then_some("annotated.mp4"),
+            timeline: "timeline.png",
+            report: "report.html",
         },
     };
+    let mut facts = vec![
+        ("input".to_string(), info.path.clone()),
+        (
+            "video".to_string(),
+            format!(
+                "{}x{}, {:.2} frames/s, {}",
+                info.width, info.height, info.fps, info.codec
+            ),
+        ),
+        (
+            "frames".to_string(),
+            format!(
+                "{} decoded, {} analysed, {} failed",
+                summary.frames_decoded, summary.frames_analysed, summary.frames_failed
+            ),
+        ),
+        (
+            "run".to_string(),
+            format!("{:.1} s, {:.1} frames/s", summary.wall_s, summary.fps),
+        ),
+        (
+            "complete".to_string(),
+            summary
+                .incomplete_reason
+                .clone()
+                .map_or("yes".into(), |r| format!("no: {r}")),
+        ),
+    ];
+    facts.extend(
+        summary
+            .suggestions
+            .iter()
+            .map(|(k, v)| (format!("suggestion {k}"), v.to_string())),
+    );
+    let offset_unit = if params.camera.camera_height_m.is_some() {
+        "m"
+    } else {
+        "px"
+    };
+    write_report(
+        &out,
+        &timeline_points,
+        &summary.outputs.frames,
+        offset_unit,
+        &facts,
+        &format!("rovvision: {}", info.path),
+    )?;
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
     bytes.push(b'\n');
     output::write_atomic(&out.path(SUMMARY_FILE), &bytes)?;

@@ -1,0 +1,445 @@
+//! The run at a glance: `timeline.png` (yaw correction, lateral offset,
+//! suggestion and label count against time, with gaps where the structure
+//! was lost) and a self-contained `report.html`.
+
+use crate::report::GuidanceLine;
+use crate::stages::suggestion::Suggestion;
+use anyhow::Result;
+use base64::Engine;
+use opencv::core::{Mat, Point, Rect, Scalar, Size};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// What the plot needs of one guidance line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimelinePoint {
+    pub t_s: f64,
+    pub yaw_correction_deg: Option<f64>,
+    /// Metres when the camera height is known, else pixels.
+    pub offset: Option<f64>,
+    pub suggestion: Suggestion,
+    pub labels: usize,
+}
+
+impl TimelinePoint {
+    pub fn of(line: &GuidanceLine) -> Self {
+        TimelinePoint {
+            t_s: line.pts_ms / 1000.0,
+            yaw_correction_deg: line.rotation.as_ref().map(|r| r.yaw_correction_deg),
+            offset: line
+                .translation
+                .as_ref()
+                .map(|t| t.offset_m.unwrap_or(t.offset_px)),
+            suggestion: line.suggestion,
+            labels: line.labels.len(),
+        }
+    }
+}
+
+pub fn suggestion_colour(s: Suggestion) -> Scalar {
+    // BGR
+    match s {
+        Suggestion::Search => Scalar::new(190.0, 190.0, 190.0, 0.0),
+        Suggestion::Hold => Scalar::new(60.0, 170.0, 60.0, 0.0),
+        Suggestion::RotateLeft => Scalar::new(200.0, 120.0, 30.0, 0.0),
+        Suggestion::RotateRight => Scalar::new(30.0, 120.0, 220.0, 0.0),
+        Suggestion::MoveLeft => Scalar::new(160.0, 60.0, 160.0, 0.0),
+        Suggestion::MoveRight => Scalar::new(40.0, 190.0, 220.0, 0.0),
+    }
+}
+
+const W: i32 = 1600;
+const PANEL_H: i32 = 190;
+const LEFT: i32 = 110;
+const RIGHT: i32 = 30;
+const TOP: i32 = 40;
+
+fn text(img: &mut Mat, s: &str, at: Point, scale: f64, colour: Scalar) -> Result<()> {
+    imgproc::put_text(
+        img,
+        s,
+        at,
+        imgproc::FONT_HERSHEY_SIMPLEX,
+        scale,
+        colour,
+        1,
+        imgproc::LINE_AA,
+        false,
+    )?;
+    Ok(())
+}
+
+fn nice_step(range: f64, ticks: f64) -> f64 {
+    let raw = (range / ticks).max(1e-9);
+    let mag = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag)
+}
+
+/// Draws the timeline; `offset_unit` labels the offset panel ("m" or "px").
+pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
+    let panels = 4;
+    let h = TOP + panels * PANEL_H + 50;
+    let mut img = Mat::new_rows_cols_with_default(h, W, opencv::core::CV_8UC3, Scalar::all(255.0))?;
+    let black = Scalar::all(0.0);
+    let grey = Scalar::all(225.0);
+    let (t0, t1) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.t_s), b.max(p.t_s))
+        });
+    let (t0, t1) = if t0.is_finite() && t1 > t0 {
+        (t0, t1)
+    } else {
+        (0.0, 1.0)
+    };
+    let plot_w = (W - LEFT - RIGHT) as f64;
+    let x_of = |t: f64| LEFT + ((t - t0) / (t1 - t0) * plot_w).round() as i32;
+    text(
+        &mut img,
+        "rovvision timeline (grey: structure lost)",
+        Point::new(LEFT, 26),
+        0.7,
+        black,
+    )?;
+    // Half the spacing of frames either side: gaps show as shaded spans.
+    let half = if points.len() > 1 {
+        0.5 * (t1 - t0) / (points.len() - 1) as f64
+    } else {
+        0.5
+    };
+    // Each frame's span reaches halfway to its neighbours (half a frame
+    // interval at the ends), so strips and gaps tile the axis.
+    let spans: Vec<(i32, i32)> = (0..points.len())
+        .map(|i| {
+            let t = points[i].t_s;
+            let lo = if i > 0 {
+                0.5 * (points[i - 1].t_s + t)
+            } else {
+                t - half
+            };
+            let hi = if i + 1 < points.len() {
+                0.5 * (t + points[i + 1].t_s)
+            } else {
+                t + half
+            };
+            let (a, b) = (x_of(lo), x_of(hi));
+            (a, b.max(a + 1))
+        })
+        .collect();
+    let panel_top = |i: i32| TOP + i * PANEL_H;
+    let names = [
+        "yaw correction (deg)".to_string(),
+        format!("lateral offset ({offset_unit})"),
+        "suggestion".to_string(),
+        "labels".to_string(),
+    ];
+    for (i, name) in names.iter().enumerate() {
+        let y = panel_top(i as i32);
+        let r = Rect::new(LEFT, y + 10, W - LEFT - RIGHT, PANEL_H - 30);
+        for (p, &(a, b)) in points.iter().zip(&spans) {
+            if p.yaw_correction_deg.is_some() {
+                continue;
+            }
+            imgproc::rectangle(
+                &mut img,
+                Rect::new(
+                    a.max(r.x),
+                    r.y,
+                    (b - a).min(r.x + r.width - a.max(r.x)).max(1),
+                    r.height,
+                ),
+                grey,
+                imgproc::FILLED,
+                imgproc::LINE_8,
+                0,
+            )?;
+        }
+        imgproc::rectangle(&mut img, r, black, 1, imgproc::LINE_8, 0)?;
+        text(&mut img, name, Point::new(r.x + 6, r.y + 18), 0.5, black)?;
+    }
+    // Value panels: a polyline broken wherever the value is missing.
+    let series: [Box<dyn Fn(&TimelinePoint) -> Option<f64>>; 3] = [
+        Box::new(|p| p.yaw_correction_deg),
+        Box::new(|p| p.offset),
+        Box::new(|p| Some(p.labels as f64)),
+    ];
+    for (slot, panel) in [(0usize, 0i32), (1, 1), (2, 3)] {
+        let f = &series[slot];
+        let values: Vec<f64> = points.iter().filter_map(|p| f(p)).collect();
+        let r = Rect::new(LEFT, panel_top(panel) + 10, W - LEFT - RIGHT, PANEL_H - 30);
+        let (mut lo, mut hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        if !lo.is_finite() {
+            (lo, hi) = (-1.0, 1.0);
+        }
+        if panel != 3 {
+            let m = lo.abs().max(hi.abs()).max(1e-3);
+            (lo, hi) = (-m, m);
+        } else {
+            lo = 0.0;
+            hi = hi.max(1.0);
+        }
+        let y_of = |v: f64| {
+            r.y + r.height - 4 - ((v - lo) / (hi - lo) * (r.height - 8) as f64).round() as i32
+        };
+        let step = nice_step(hi - lo, 6.0);
+        let mut tick = (lo / step).ceil() * step;
+        while tick <= hi + 1e-9 {
+            let y = y_of(tick);
+            imgproc::line(
+                &mut img,
+                Point::new(r.x - 5, y),
+                Point::new(r.x, y),
+                black,
+                1,
+                imgproc::LINE_8,
+                0,
+            )?;
+            text(
+                &mut img,
+                &format!("{:.3}", tick + 0.0)
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_string(),
+                Point::new(10, y + 5),
+                0.45,
+                black,
+            )?;
+            tick += step;
+        }
+        if lo < 0.0 && hi > 0.0 {
+            let y = y_of(0.0);
+            imgproc::line(
+                &mut img,
+                Point::new(r.x, y),
+                Point::new(r.x + r.width, y),
+                Scalar::all(160.0),
+                1,
+                imgproc::LINE_8,
+                0,
+            )?;
+        }
+        let mut prev: Option<Point> = None;
+        let colour = Scalar::new(160.0, 60.0, 20.0, 0.0);
+        for p in points {
+            match f(p) {
+                Some(v) => {
+                    let q = Point::new(x_of(p.t_s), y_of(v));
+                    match prev {
+                        Some(a) => imgproc::line(&mut img, a, q, colour, 2, imgproc::LINE_AA, 0)?,
+                        None => imgproc::circle(
+                            &mut img,
+                            q,
+                            2,
+                            colour,
+                            imgproc::FILLED,
+                            imgproc::LINE_8,
+                            0,
+                        )?,
+                    }
+                    prev = Some(q);
+                }
+                None => prev = None,
+            }
+        }
+    }
+    // Suggestion panel: one coloured strip per frame, and a legend.
+    let r = Rect::new(LEFT, panel_top(2) + 30, W - LEFT - RIGHT, PANEL_H - 70);
+    for (p, &(a, b)) in points.iter().zip(&spans) {
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(
+                a.max(r.x),
+                r.y,
+                (b - a).min(r.x + r.width - a.max(r.x)).max(1),
+                r.height,
+            ),
+            suggestion_colour(p.suggestion),
+            imgproc::FILLED,
+            imgproc::LINE_8,
+            0,
+        )?;
+    }
+    let mut lx = LEFT + 120;
+    for s in Suggestion::ALL {
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(lx, panel_top(2) + 14, 14, 12),
+            suggestion_colour(s),
+            imgproc::FILLED,
+            imgproc::LINE_8,
+            0,
+        )?;
+        text(
+            &mut img,
+            s.as_str(),
+            Point::new(lx + 18, panel_top(2) + 25),
+            0.45,
+            black,
+        )?;
+        lx += 30 + 9 * s.as_str().len() as i32;
+    }
+    // Time axis.
+    let y = TOP + panels * PANEL_H;
+    let step = nice_step(t1 - t0, 10.0);
+    let mut t = (t0 / step).ceil() * step;
+    while t <= t1 + 1e-9 {
+        let x = x_of(t);
+        imgproc::line(
+            &mut img,
+            Point::new(x, y - 20),
+            Point::new(x, y - 14),
+            black,
+            1,
+            imgproc::LINE_8,
+            0,
+        )?;
+        text(
+            &mut img,
+            &format!("{t:.1}"),
+            Point::new(x - 14, y),
+            0.45,
+            black,
+        )?;
+        t += step;
+    }
+    text(
+        &mut img,
+        "time (s)",
+        Point::new(W / 2 - 30, y + 28),
+        0.5,
+        black,
+    )?;
+    Ok(img)
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// A PNG as an inline `data:` URI, so the page needs nothing beside it.
+pub fn data_uri(png: &[u8]) -> String {
+    format!(
+        "data:image/png;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(png)
+    )
+}
+
+/// Shrinks a BGR image to `width` px wide for the keyframe strip.
+pub fn thumbnail(bgr: &Mat, width: i32) -> Result<Mat> {
+    let h = ((bgr.rows() as f64) * width as f64 / bgr.cols().max(1) as f64).round() as i32;
+    let mut out = Mat::default();
+    imgproc::resize(
+        bgr,
+        &mut out,
+        Size::new(width, h.max(1)),
+        0.0,
+        0.0,
+        imgproc::INTER_AREA,
+    )?;
+    Ok(out)
+}
+
+/// The report page: the summary's key figures, the timeline and a strip
+/// of keyframes (`(caption, png bytes)`), all inline.
+pub fn html(
+    title: &str,
+    facts: &[(String, String)],
+    timeline_png: &[u8],
+    keyframes: &[(String, Vec<u8>)],
+) -> String {
+    let mut page = format!(
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>{t}</title>\n<style>\
+body{{font-family:sans-serif;margin:24px;color:#222}} table{{border-collapse:collapse}}\
+td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} .strip{{display:flex;flex-wrap:wrap;gap:8px}}\
+.strip figure{{margin:0}} .strip figcaption{{font-size:12px}} img{{max-width:100%}}</style></head><body>\n\
+<h1>{t}</h1>\n<table>\n",
+        t = escape(title)
+    );
+    for (k, v) in facts {
+        page += &format!("<tr><th>{}</th><td>{}</td></tr>\n", escape(k), escape(v));
+    }
+    page += "</table>\n<h2>Timeline</h2>\n";
+    page += &format!(
+        "<img alt=\"timeline\" src=\"{}\">\n",
+        data_uri(timeline_png)
+    );
+    page += "<h2>Keyframes</h2>\n<div class=\"strip\">\n";
+    for (caption, png) in keyframes {
+        page += &format!(
+            "<figure><img alt=\"{c}\" src=\"{}\"><figcaption>{c}</figcaption></figure>\n",
+            data_uri(png),
+            c = escape(caption)
+        );
+    }
+    page += "</div>\n</body></html>\n";
+    page
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(t: f64, yaw: Option<f64>, s: Suggestion) -> TimelinePoint {
+        TimelinePoint {
+            t_s: t,
+            yaw_correction_deg: yaw,
+            offset: yaw.map(|y| y / 10.0),
+            suggestion: s,
+            labels: 1,
+        }
+    }
+
+    #[test]
+    fn lost_structure_is_shaded_and_values_are_drawn() {
+        let mut pts: Vec<TimelinePoint> = (0..50)
+            .map(|i| {
+                point(
+                    i as f64 * 0.1,
+                    Some(10.0 - i as f64 * 0.4),
+                    Suggestion::RotateLeft,
+                )
+            })
+            .collect();
+        for p in &mut pts[20..30] {
+            p.yaw_correction_deg = None;
+            p.offset = None;
+            p.suggestion = Suggestion::Search;
+        }
+        let img = draw(&pts, "m").unwrap();
+        assert_eq!(img.cols(), W);
+        // Inside the yaw panel, over the gap (t = 2.5 s): shaded grey.
+        let x = LEFT + ((2.5 / 4.9) * (W - LEFT - RIGHT) as f64) as i32;
+        let y = TOP + 10 + (PANEL_H - 30) / 2 + 30;
+        let px = img.at_2d::<opencv::core::Vec3b>(y, x).unwrap();
+        assert_eq!((px[0], px[1], px[2]), (225, 225, 225));
+        // Over a guided stretch the suggestion strip has its colour.
+        let x = LEFT + 20;
+        let y = TOP + 2 * PANEL_H + 60;
+        let px = img.at_2d::<opencv::core::Vec3b>(y, x).unwrap();
+        assert_eq!((px[0], px[1], px[2]), (200, 120, 30));
+    }
+
+    #[test]
+    fn report_is_self_contained_and_escaped() {
+        let page = html(
+            "dive <1>",
+            &[("frames".into(), "12 & more".into())],
+            b"\x89PNG",
+            &[("frame 0".into(), b"\x89PNG".to_vec())],
+        );
+        assert!(page.contains("dive &lt;1&gt;") && page.contains("12 &amp; more"));
+        assert_eq!(page.matches("data:image/png;base64,").count(), 2);
+        assert!(!page.contains("http://") && !page.contains("https://"));
+    }
+}
