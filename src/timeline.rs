@@ -36,6 +36,57 @@ impl TimelinePoint {
     }
 }
 
+/// The points of a run, at most `2 * limit` of them whatever its length:
+/// when full, neighbours are merged pairwise (a pair with a lost frame
+/// counts as lost, so gaps never vanish from the plot). Keeps `guide`'s
+/// memory independent of the video's length.
+pub struct Timeline {
+    points: Vec<TimelinePoint>,
+    limit: usize,
+}
+
+impl Timeline {
+    pub fn new(limit: usize) -> Self {
+        Timeline {
+            points: Vec::new(),
+            limit: limit.max(2),
+        }
+    }
+
+    pub fn push(&mut self, p: TimelinePoint) {
+        self.points.push(p);
+        if self.points.len() >= 2 * self.limit {
+            let merged = self
+                .points
+                .chunks(2)
+                .map(|c| match c {
+                    [a, b] => {
+                        let both = |x: Option<f64>, y: Option<f64>| Some(0.5 * (x? + y?));
+                        TimelinePoint {
+                            t_s: a.t_s,
+                            yaw_correction_deg: both(a.yaw_correction_deg, b.yaw_correction_deg),
+                            offset: both(a.offset, b.offset),
+                            suggestion: if b.suggestion == Suggestion::Search {
+                                b.suggestion
+                            } else {
+                                a.suggestion
+                            },
+                            labels: a.labels.max(b.labels),
+                        }
+                    }
+                    [a] => *a,
+                    _ => unreachable!(),
+                })
+                .collect();
+            self.points = merged;
+        }
+    }
+
+    pub fn points(&self) -> &[TimelinePoint] {
+        &self.points
+    }
+}
+
 pub fn suggestion_colour(s: Suggestion) -> Scalar {
     // BGR
     match s {
@@ -428,6 +479,27 @@ mod tests {
         let y = TOP + 2 * PANEL_H + 60;
         let px = img.at_2d::<opencv::core::Vec3b>(y, x).unwrap();
         assert_eq!((px[0], px[1], px[2]), (200, 120, 30));
+    }
+
+    #[test]
+    fn long_runs_are_merged_but_keep_their_gaps() {
+        let mut t = Timeline::new(100);
+        for i in 0..10_000 {
+            let lost = (5000..5003).contains(&i);
+            t.push(point(
+                i as f64,
+                (!lost).then_some(1.0),
+                if lost {
+                    Suggestion::Search
+                } else {
+                    Suggestion::Hold
+                },
+            ));
+        }
+        assert!(t.points().len() < 200);
+        assert!(t.points().iter().any(|p| p.yaw_correction_deg.is_none()));
+        assert!(t.points().windows(2).all(|w| w[0].t_s < w[1].t_s));
+        assert_eq!(t.points()[0].t_s, 0.0);
     }
 
     #[test]

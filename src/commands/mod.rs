@@ -240,7 +240,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     let mut first_error: Option<String> = None;
     let mut last_progress = Instant::now();
     let mut stage_sum = [0.0f64; 7];
-    let mut timeline_points = Vec::new();
+    let mut timeline_points = timeline::Timeline::new(2000);
 
     let stats = run_frames(
         &mut source,
@@ -423,7 +423,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     };
     write_report(
         &out,
-        &timeline_points,
+        timeline_points.points(),
         &summary.outputs.frames,
         offset_unit,
         &facts,
