@@ -79,7 +79,13 @@ fn corrupt_file_in_the_middle_fails_alone_and_rerun_skips_the_done() {
         out.to_str().unwrap(),
     ];
     let quick = ["--end", "0.5", "--png-every", "0", "-q"];
-    let o = Command::new(bin()).args(args).args(quick).output().unwrap();
+    // Two videos at a time: the summary is still in list order.
+    let o = Command::new(bin())
+        .args(args)
+        .args(quick)
+        .args(["--jobs", "2"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let doc = batch_json(&out, "batch.json");
     let s = statuses(&doc);
