@@ -153,6 +153,9 @@ pub struct SimArgs {
     /// Also write every run as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Also write every step's annotated frame here (run<R>_step<S>.png), to see why a run failed.
+    #[arg(long, value_name = "DIR")]
+    pub png_dir: Option<PathBuf>,
     /// No line per run on stderr.
     #[arg(long, short)]
     pub quiet: bool,

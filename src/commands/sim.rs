@@ -3,6 +3,7 @@
 
 use crate::cli::SimArgs;
 use anyhow::Result;
+use opencv::prelude::*;
 use rovvision::error::{exit, usage_error};
 use rovvision::output::write_atomic;
 use rovvision::pipeline::Pipeline;
@@ -75,6 +76,21 @@ pub fn sim(args: &SimArgs) -> Result<i32> {
             }
             let a = pipeline.analyze(&img)?;
             suggestions.push(a.suggestion);
+            if let Some(dir) = &args.png_dir {
+                let mut canvas = img.try_clone()?;
+                let caption = format!(
+                    "run {run} step {steps}: truth psi {:+.1} lateral {:+.2} m",
+                    truth.psi_deg, truth.lateral_m
+                );
+                rovvision::annotate::draw(&mut canvas, &a, &caption)?;
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    rovvision::error::output_error(format!("cannot create {}: {e}", dir.display()))
+                })?;
+                rovvision::output::write_png(
+                    &dir.join(format!("run{run:03}_step{steps:02}.png")),
+                    &canvas,
+                )?;
+            }
             let h = heading.to_radians();
             let right = [h.cos(), -h.sin()];
             match a.suggestion {
