@@ -112,6 +112,38 @@ fn corrupt_file_in_the_middle_fails_alone_and_rerun_skips_the_done() {
     let s = statuses(&batch_json(&out, "batch.json"));
     assert_eq!(s[0].1, "skipped");
     assert_eq!(s[2].1, "skipped");
+    // The output inside the searched directory is not searched, even
+    // with annotated videos in it.
+    let inner = root.join("results");
+    let o = Command::new(bin())
+        .args([
+            "batch",
+            root.to_str().unwrap(),
+            "--out",
+            inner.to_str().unwrap(),
+        ])
+        .args(quick)
+        .arg("--video-out")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let o = Command::new(bin())
+        .args([
+            "batch",
+            root.to_str().unwrap(),
+            "--out",
+            inner.to_str().unwrap(),
+        ])
+        .args(quick)
+        .arg("--video-out")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        statuses(&batch_json(&inner, "batch.json")).len(),
+        3,
+        "outputs not listed"
+    );
     // Other options: another folder, so nothing is skipped.
     let o = Command::new(bin())
         .args(args)

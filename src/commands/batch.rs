@@ -32,13 +32,17 @@ fn is_video(path: &Path) -> bool {
         .is_some_and(|e| VIDEO_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
+fn walk(dir: &Path, skip: Option<&Path>, out: &mut Vec<PathBuf>) -> Result<()> {
     let entries = std::fs::read_dir(dir)
         .with_context(|| format!("cannot read directory {}", dir.display()))?;
     for entry in entries {
         let path = entry?.path();
         if path.is_dir() {
-            walk(&path, out)?;
+            // The batch's own output (annotated videos) is never input.
+            if skip.is_some_and(|s| path.canonicalize().is_ok_and(|p| p == s)) {
+                continue;
+            }
+            walk(&path, skip, out)?;
         } else if is_video(&path) {
             out.push(path);
         }
@@ -49,7 +53,12 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
 /// The work list: files as given, directories searched recursively by
 /// extension, `--files-from` lines; sorted by path text and deduplicated,
 /// so every machine given the same inputs sees the same list.
-pub fn work_list(inputs: &[PathBuf], files_from: Option<&Path>) -> Result<Vec<PathBuf>> {
+pub fn work_list(
+    inputs: &[PathBuf],
+    files_from: Option<&Path>,
+    output: &Path,
+) -> Result<Vec<PathBuf>> {
+    let skip = output.canonicalize().ok();
     let mut given: Vec<PathBuf> = inputs.to_vec();
     if let Some(list) = files_from {
         let text = std::fs::read_to_string(list).map_err(|e| {
@@ -65,7 +74,7 @@ pub fn work_list(inputs: &[PathBuf], files_from: Option<&Path>) -> Result<Vec<Pa
     let mut out = Vec::new();
     for path in given {
         if path.is_dir() {
-            walk(&path, &mut out).map_err(|e| usage_error(format!("{e:#}")))?;
+            walk(&path, skip.as_deref(), &mut out).map_err(|e| usage_error(format!("{e:#}")))?;
         } else {
             // Missing or unreadable files stay in the list and fail there,
             // reported with the others.
@@ -339,11 +348,11 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
         ));
     }
     let (index, count) = shard_spec(args.shard_index, args.shard_count)?;
-    let all = work_list(&args.inputs, args.files_from.as_deref())?;
-    let mine = shard(&all, index, count);
     std::fs::create_dir_all(&args.out).map_err(|e| {
         rovvision::error::output_error(format!("cannot create {}: {e}", args.out.display()))
     })?;
+    let all = work_list(&args.inputs, args.files_from.as_deref(), &args.out)?;
+    let mine = shard(&all, index, count);
     let options = serde_json::to_string(&serde_json::json!({
         "stride": args.run.stride,
         "start_s": args.run.start,
