@@ -67,12 +67,20 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
     )?;
 
     for l in &a.lines {
-        if let Some((p1, p2)) = l.line().clip(w, h) {
-            let c = if l.class.is_horizontal() {
-                HORIZONTAL
-            } else {
-                VERTICAL
-            };
+        let c = if l.class.is_horizontal() {
+            HORIZONTAL
+        } else {
+            VERTICAL
+        };
+        // A refined line is drawn where its edge is: drawn across the
+        // frame, a short run on texture would look like structure. Hough
+        // lines without a refined extent (thesis method) span the frame.
+        let ends = if l.segment.support > 0 {
+            Some((l.segment.start, l.segment.end))
+        } else {
+            l.line().clip(w, h)
+        };
+        if let Some((p1, p2)) = ends {
             imgproc::line(image, pt(p1), pt(p2), colour(c), thin, aa, 0)?;
         }
     }

@@ -293,6 +293,13 @@ impl Pipeline {
                         support: 0,
                     }
                 };
+                // A Hough peak without a run of edge pixels along it is
+                // votes gathered across texture and snow, not an edge: with
+                // refinement on, it is dropped (drawn, it would span the
+                // frame; kept, it pulls the vanishing point and corners).
+                if p.refine_lines && segment.support == 0 {
+                    return None;
+                }
                 let class = classify(&segment.line)?;
                 Some(ClassifiedLine {
                     segment,
