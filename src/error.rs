@@ -97,6 +97,15 @@ pub fn check_input_file(path: &std::path::Path, what: &str) -> anyhow::Result<()
 }
 
 /// The exit code for an error chain: the first [`UserError`] in it decides.
+/// The chain of causes, outermost first, as one line.
+pub fn one_line(err: &anyhow::Error) -> String {
+    err.chain()
+        .map(|e| e.to_string())
+        .collect::<Vec<_>>()
+        .join(": ")
+        .replace('\n', " ")
+}
+
 pub fn exit_code_of(err: &anyhow::Error) -> i32 {
     err.chain()
         .find_map(|e| e.downcast_ref::<UserError>())

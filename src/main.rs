@@ -36,13 +36,7 @@ fn main() {
     let code = match result {
         Ok(code) => code,
         Err(err) => {
-            // One line: the chain of causes, outermost first.
-            let msg = err
-                .chain()
-                .map(|e| e.to_string())
-                .collect::<Vec<_>>()
-                .join(": ");
-            eprintln!("rovvision: error: {}", msg.replace('\n', " "));
+            eprintln!("rovvision: error: {}", rovvision::error::one_line(&err));
             exit_code_of(&err)
         }
     };

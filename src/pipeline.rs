@@ -418,23 +418,3 @@ fn resize_area(bgr: &Mat, size: (u32, u32)) -> Result<Mat> {
     imgproc::resize(&coarse, &mut out, target, 0.0, 0.0, imgproc::INTER_LINEAR)?;
     Ok(out)
 }
-
-/// Analyses every `stride`-th frame of a video into guidance lines: the
-/// core of `guide` without its files, for `eval --set`.
-pub fn analyse_video(
-    path: &std::path::Path,
-    pipeline: &Pipeline,
-    stride: u64,
-) -> Result<Vec<crate::report::GuidanceLine>> {
-    let mut source = crate::video::VideoSource::open(path)?;
-    let mut frame = Mat::default();
-    let mut out = Vec::new();
-    while let Some(pos) = source.next_frame() {
-        if pos.index % stride.max(1) != 0 || !source.retrieve(&mut frame)? {
-            continue;
-        }
-        let a = pipeline.analyze(&frame)?;
-        out.push(crate::report::GuidanceLine::new(pos.index, pos.pts_ms, &a));
-    }
-    Ok(out)
-}

@@ -79,11 +79,21 @@ pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
+/// Runs going on at once in this process (`batch --jobs`).
+static CONCURRENT_RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(1);
+
+/// Tells [`configure_opencv_threads`] how many runs share the process.
+pub fn set_concurrent_runs(n: usize) {
+    CONCURRENT_RUNS.store(n.max(1), Ordering::SeqCst);
+}
+
 /// OpenCV's own thread pool, sized so workers and OpenCV do not
-/// oversubscribe the cores: one worker may use them all, several workers
-/// each run OpenCV single-threaded.
+/// oversubscribe the cores: a single worker of a single run may use them
+/// all; with several workers, here or in runs beside this one, each runs
+/// OpenCV single-threaded.
 pub fn configure_opencv_threads(workers: usize) -> Result<()> {
-    let n = if workers <= 1 { -1 } else { 1 };
+    let all = workers * CONCURRENT_RUNS.load(Ordering::SeqCst);
+    let n = if all <= 1 { -1 } else { 1 };
     opencv::core::set_num_threads(n)?;
     Ok(())
 }
@@ -172,6 +182,38 @@ pub fn run_frames(
             None => Ok(stats),
         }
     })
+}
+
+/// Analyses every `stride`-th frame of a video into guidance lines, on
+/// `threads` workers: the core of `guide` without its files, for `eval
+/// --set`. A frame that fails to decode or analyse fails the call.
+pub fn analyse_video(
+    path: &std::path::Path,
+    pipeline: &Pipeline,
+    stride: u64,
+    threads: usize,
+) -> Result<Vec<crate::report::GuidanceLine>> {
+    let mut source = VideoSource::open(path)?;
+    configure_opencv_threads(threads)?;
+    let opts = RunOptions {
+        threads,
+        stride,
+        ..RunOptions::default()
+    };
+    let mut out = Vec::new();
+    run_frames(&mut source, pipeline, &opts, &StopFlag::new(false), |r| {
+        let a = r
+            .analysis
+            .as_ref()
+            .map_err(|e| anyhow::anyhow!("{}: frame {}: {e}", path.display(), r.pos.index))?;
+        out.push(crate::report::GuidanceLine::new(
+            r.pos.index,
+            r.pos.pts_ms,
+            a,
+        ));
+        Ok(())
+    })?;
+    Ok(out)
 }
 
 /// A panic in a stage is a bug, but it must cost one frame, not the run.

@@ -4,8 +4,6 @@
 mod common;
 
 use common::*;
-use opencv::core::Mat;
-use rovvision::video::{Codec, VideoOut, VideoSource};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,24 +37,6 @@ fn copies(root: &Path, dirs: &[&str]) -> Vec<PathBuf> {
             p
         })
         .collect()
-}
-
-fn looped_fixture(path: &Path, loops: usize) {
-    let mut src = VideoSource::open(&fixture("module_sweep.mp4")).unwrap();
-    let (mut frames, mut m) = (Vec::new(), Mat::default());
-    while src.next_frame().is_some() {
-        if src.retrieve(&mut m).unwrap() {
-            frames.push(m.clone());
-        }
-    }
-    let i = src.info().clone();
-    let mut out = VideoOut::create(path, 24.0, i.width, i.height, Codec::Mpeg4).unwrap();
-    for _ in 0..loops {
-        for f in &frames {
-            out.write(f).unwrap();
-        }
-    }
-    out.finish().unwrap();
 }
 
 #[test]

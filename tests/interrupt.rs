@@ -5,37 +5,14 @@
 mod common;
 
 use common::*;
-use opencv::core::Mat;
-use rovvision::video::{Codec, VideoOut, VideoSource};
 use serde_json::Value;
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// The fixture clip looped into a clip long enough to interrupt.
-fn long_clip(path: &Path, loops: usize) {
-    let mut frames = Vec::new();
-    let mut src = VideoSource::open(&fixture("module_sweep.mp4")).unwrap();
-    let mut m = Mat::default();
-    while src.next_frame().is_some() {
-        if src.retrieve(&mut m).unwrap() {
-            frames.push(m.clone());
-        }
-    }
-    let info = src.info().clone();
-    let mut out = VideoOut::create(path, 24.0, info.width, info.height, Codec::Mpeg4).unwrap();
-    for _ in 0..loops {
-        for f in &frames {
-            out.write(f).unwrap();
-        }
-    }
-    out.finish().unwrap();
-}
 
 fn interrupt_after_some_frames(signal: i32, expected_code: i32) {
     let dir = tempfile::tempdir().unwrap();
     let clip = dir.path().join("long.mp4");
-    long_clip(&clip, 12);
+    looped_fixture(&clip, 12);
     let out = dir.path().join("out");
     let mut child = Command::new(bin())
         .args([

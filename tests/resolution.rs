@@ -56,6 +56,7 @@ fn downscaled_analysis_answers_in_full_resolution_pixels() {
             small.suggestion, full.suggestion,
             "psi {psi} lateral {lateral}"
         );
+        assert_eq!(tf_dir(&small), tf_dir(&full), "sway direction");
         let (rf, rs) = (full.rotation.unwrap(), small.rotation.unwrap());
         assert!(
             (rf.psi_deg - rs.psi_deg).abs() < 0.5,

@@ -3,7 +3,7 @@
 
 use crate::cli::{BatchArgs, GuideArgs};
 use anyhow::{Context, Result};
-use rovvision::error::{exit, exit_code_of, usage_error};
+use rovvision::error::{exit, exit_code_of, one_line, usage_error};
 use rovvision::interrupt;
 use rovvision::output::write_atomic;
 use rovvision::runner::FRAMES_DELIVERED;
@@ -264,12 +264,7 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     let code = match super::guide(&guide_args) {
         Ok(code) => code,
         Err(err) => {
-            let msg = err
-                .chain()
-                .map(|e| e.to_string())
-                .collect::<Vec<_>>()
-                .join(": ");
-            outcome.error = Some(msg.replace('\n', " "));
+            outcome.error = Some(one_line(&err));
             exit_code_of(&err)
         }
     };
@@ -365,6 +360,7 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
     let jobs = args.jobs.clamp(1, mine.len().max(1) as u64) as usize;
     // Share the cores: each of the jobs gets its part for its workers.
     let threads = (rovvision::runner::default_threads() / jobs).max(1) as u64;
+    rovvision::runner::set_concurrent_runs(jobs);
     let shown = !args.run.quiet;
     let terminal = shown && std::io::stderr().is_terminal();
     if shown {

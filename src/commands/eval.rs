@@ -5,7 +5,8 @@ use anyhow::Result;
 use rovvision::error::{exit, input_error, usage_error};
 use rovvision::eval::{evaluate, read_jsonl};
 use rovvision::output::write_atomic;
-use rovvision::pipeline::{analyse_video, Pipeline};
+use rovvision::pipeline::Pipeline;
+use rovvision::runner::{analyse_video, default_threads};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -52,7 +53,7 @@ pub fn eval(args: &EvalArgs) -> Result<i32> {
         }
         for gt in gts {
             let video = PathBuf::from(gt.to_string_lossy().replace(".gt.jsonl", ".mp4"));
-            let lines = analyse_video(&video, &pipeline, 1)?;
+            let lines = analyse_video(&video, &pipeline, 1, default_threads())?;
             let g = lines
                 .iter()
                 .map(serde_json::to_value)

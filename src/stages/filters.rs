@@ -68,28 +68,33 @@ pub fn gaussian_blur_coarse(src: &Mat, ksize: i32) -> Result<Mat> {
     Ok(out)
 }
 
+/// Dilation of a mask by a `k` x `k` square (zero outside the image).
+pub fn dilate_square(src: &Mat, k: i32) -> Result<Mat> {
+    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(k, k))?;
+    let mut out = Mat::default();
+    imgproc::dilate(
+        src,
+        &mut out,
+        &kernel,
+        Point::new(-1, -1),
+        1,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    Ok(out)
+}
+
 /// Dilation of a binary mask by a `k` x `k` square, computed on a level
 /// `f` times smaller when `k` is large: max-pooled down, dilated by
 /// `ceil(k / f)`, brought back up by nearest neighbour. The result covers
 /// the exact dilation and exceeds it by less than `f` px per side (masks
 /// only ever need to cover).
 pub fn dilate_square_coarse(src: &Mat, k: i32) -> Result<Mat> {
-    let mut out = Mat::default();
     // The coarse result exceeds the exact one by up to 2 (f - 1) px per
     // side: f = 2 keeps that within what the mask's margin absorbs.
     let f = if k >= 24 { 2 } else { 1 };
     if f == 1 || src.cols() < 4 * f || src.rows() < 4 * f {
-        let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(k, k))?;
-        imgproc::dilate(
-            src,
-            &mut out,
-            &kernel,
-            Point::new(-1, -1),
-            1,
-            core::BORDER_CONSTANT,
-            Scalar::all(0.0),
-        )?;
-        return Ok(out);
+        return dilate_square(src, k);
     }
     // Max-pool: any set pixel in an f x f cell sets the coarse cell. The
     // area mean of a 0/255 mask is non-zero exactly then.
@@ -103,17 +108,8 @@ pub fn dilate_square_coarse(src: &Mat, k: i32) -> Result<Mat> {
     // every pixel of the cell: ceil(r / f) cells.
     let r = k / 2;
     let kc = 2 * ((r + f - 1) / f) + 1;
-    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(kc, kc))?;
-    let mut dilated = Mat::default();
-    imgproc::dilate(
-        &pooled,
-        &mut dilated,
-        &kernel,
-        Point::new(-1, -1),
-        1,
-        core::BORDER_CONSTANT,
-        Scalar::all(0.0),
-    )?;
+    let dilated = dilate_square(&pooled, kc)?;
+    let mut out = Mat::default();
     imgproc::resize(
         &dilated,
         &mut out,
@@ -152,20 +148,7 @@ mod tests {
     }
 
     fn exact_dilate(src: &Mat, k: i32) -> Mat {
-        let kernel =
-            imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(k, k)).unwrap();
-        let mut out = Mat::default();
-        imgproc::dilate(
-            src,
-            &mut out,
-            &kernel,
-            Point::new(-1, -1),
-            1,
-            core::BORDER_CONSTANT,
-            Scalar::all(0.0),
-        )
-        .unwrap();
-        out
+        dilate_square(src, k).unwrap()
     }
 
     #[test]

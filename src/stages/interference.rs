@@ -3,6 +3,7 @@
 //! with the frame border, inverted so 255 means "keep". Departures: isolated
 //! pixels and small blobs (marine snow) are dropped before dilating.
 
+use super::filters::{dilate_square, dilate_square_coarse};
 use super::preprocess::Preprocessed;
 use crate::params::{FrameParams, Params};
 use anyhow::Result;
@@ -57,17 +58,7 @@ pub fn drop_isolated_pixels(binary: &Mat) -> Result<Mat> {
 /// marine snow, each of which would otherwise blank a whole dilation square.
 /// Returns the joined (dilated by `join`) mask of the kept blobs.
 pub fn keep_large_blobs(binary: &Mat, join: i32, min_area: i32) -> Result<Mat> {
-    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(join, join))?;
-    let mut joined = Mat::default();
-    imgproc::dilate(
-        &binary,
-        &mut joined,
-        &kernel,
-        Point::new(-1, -1),
-        1,
-        core::BORDER_CONSTANT,
-        Scalar::all(0.0),
-    )?;
+    let joined = dilate_square(binary, join)?;
     let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
     let n = imgproc::connected_components_with_stats(
         &joined,
@@ -130,21 +121,9 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
         )
     };
     let mut mask = if params.thesis_method {
-        let kernel =
-            imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(rest, rest))?;
-        let mut mask = Mat::default();
-        imgproc::dilate(
-            &joined,
-            &mut mask,
-            &kernel,
-            Point::new(-1, -1),
-            1,
-            core::BORDER_CONSTANT,
-            Scalar::all(0.0),
-        )?;
-        mask
+        dilate_square(&joined, rest)?
     } else {
-        super::filters::dilate_square_coarse(&joined, rest)?
+        dilate_square_coarse(&joined, rest)?
     };
     paint_border(&mut mask, fp.border)?;
     let mut keep = Mat::default();

@@ -110,20 +110,7 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
         let mut dst = Mat::roi_mut(&mut text, Rect::new(0, y0, w, y1 - y0))?;
         Mat::roi(&strokes, inner)?.copy_to(&mut dst)?;
     }
-    let kernel = imgproc::get_structuring_element_def(
-        imgproc::MORPH_RECT,
-        Size::new(fp.overlay_dilate, fp.overlay_dilate),
-    )?;
-    let mut mask = Mat::default();
-    imgproc::dilate(
-        &text,
-        &mut mask,
-        &kernel,
-        Point::new(-1, -1),
-        1,
-        core::BORDER_CONSTANT,
-        Scalar::all(0.0),
-    )?;
+    let mut mask = super::filters::dilate_square(&text, fp.overlay_dilate)?;
     paint_border(&mut mask, fp.border)?;
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;

@@ -173,3 +173,24 @@ pub fn assert_guidance_shape(v: &serde_json::Value) {
     ]
     .contains(&s));
 }
+
+/// The fixture clip looped `loops` times into an MPEG-4 clip at `path`:
+/// long enough to interrupt or kill mid-run.
+pub fn looped_fixture(path: &Path, loops: usize) {
+    use rovvision::video::{Codec, VideoOut, VideoSource};
+    let mut src = VideoSource::open(&fixture("module_sweep.mp4")).unwrap();
+    let (mut frames, mut m) = (Vec::new(), Mat::default());
+    while src.next_frame().is_some() {
+        if src.retrieve(&mut m).unwrap() {
+            frames.push(m.clone());
+        }
+    }
+    let i = src.info().clone();
+    let mut out = VideoOut::create(path, 24.0, i.width, i.height, Codec::Mpeg4).unwrap();
+    for _ in 0..loops {
+        for f in &frames {
+            out.write(f).unwrap();
+        }
+    }
+    out.finish().unwrap();
+}
