@@ -382,6 +382,12 @@ pub struct AnalysisArgs {
     /// Edges from V-S only, as the thesis (default: also from the grey image, for colour-cast water).
     #[arg(long, help_heading = "Lines")]
     pub no_grey_edges: bool,
+    /// Edge chains spanning fewer px than this (at 720 px frame height) in x and y are dropped: rings of marine snow, speckle. 0 = keep all.
+    #[arg(long, default_value_t = 15.0, allow_negative_numbers = true, value_parser = non_negative, help_heading = "Lines")]
+    pub edge_min_extent_px: f64,
+    /// Let thin ridge or groove lines (same surface on both sides: cables, cracks) be the reference edge, as the thesis does.
+    #[arg(long, help_heading = "Lines")]
+    pub allow_ridges: bool,
     /// Hough distance resolution, px.
     #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
     pub hough_rho_px: f64,
@@ -456,6 +462,8 @@ impl AnalysisArgs {
             canny_low: self.canny_low,
             canny_high: self.canny_high,
             grey_edges: !self.no_grey_edges,
+            edge_min_extent_px: self.edge_min_extent_px,
+            reject_ridges: !self.allow_ridges,
             hough_rho_px: self.hough_rho_px,
             hough_theta_deg: self.hough_theta_deg,
             hough_votes: self.hough_votes,

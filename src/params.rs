@@ -46,6 +46,14 @@ pub struct Params {
     pub canny_high: f64,
     /// Also take Canny edges of the blurred grey image (not only V - S).
     pub grey_edges: bool,
+    /// Edge chains whose bounding box is smaller than this on both sides
+    /// (px at the reference height) are dropped: the rings of marine snow
+    /// and speckle, which Hough otherwise lines up into phantom edges.
+    /// 0 = keep every edge pixel (the thesis).
+    pub edge_min_extent_px: f64,
+    /// A line whose centre stands out from both its sides more than the
+    /// sides differ (a cable, a crack) cannot be the reference edge.
+    pub reject_ridges: bool,
     pub hough_rho_px: f64,
     pub hough_theta_deg: f64,
     /// Hough accumulator threshold at the reference height.
@@ -117,6 +125,8 @@ impl Default for Params {
             canny_low: 3.0,
             canny_high: 40.0,
             grey_edges: true,
+            edge_min_extent_px: 15.0,
+            reject_ridges: true,
             hough_rho_px: 1.0,
             hough_theta_deg: 1.0,
             hough_votes: 60.0,
@@ -229,6 +239,8 @@ impl Params {
         self.thesis_method = true;
         self.refine_lines = false;
         self.grey_edges = false;
+        self.edge_min_extent_px = 0.0;
+        self.reject_ridges = false;
         self.label_noise_floor = 0.0;
         self
     }
@@ -256,6 +268,7 @@ impl Params {
             mask_dilate: px(self.mask_dilate_px),
             border: (self.border_px * k).round() as i32,
             blur: odd(self.blur_px),
+            edge_min_extent: (self.edge_min_extent_px * k).round() as i32,
             hough_votes: px(self.hough_votes),
             merge_rho: self.merge_rho_px * k,
             refine_tolerance: (2.0 * k).max(1.5),
@@ -279,6 +292,7 @@ pub struct FrameParams {
     pub mask_dilate: i32,
     pub border: i32,
     pub blur: i32,
+    pub edge_min_extent: i32,
     pub hough_votes: i32,
     pub merge_rho: f64,
     pub refine_tolerance: f64,

@@ -9,12 +9,15 @@ use crate::stages::interference::interference_mask;
 use crate::stages::labels::{detect_labels, overlay_mask, LabelBox};
 use crate::stages::merge::{merge_duplicates, MergeTolerance};
 use crate::stages::preprocess::{preprocess, to_bgr8};
+use crate::stages::profile::edge_profile;
 use crate::stages::refine::{refine, RefineConfig, Segment};
 use crate::stages::rotation::{
     estimate_rotation, maneuver, reference_line, ClassifiedLine, Maneuver, Rotation,
 };
 use crate::stages::suggestion::{suggest, Suggestion};
-use crate::stages::translation::{estimate_translation, extend_to_corners, Translation};
+use crate::stages::translation::{
+    estimate_translation, extend_to_corners, open_end_side, Translation,
+};
 use crate::stages::vanishing::{
     least_squares_intersection, vertical_vanishing_point, AnchoredLine,
 };
@@ -310,8 +313,25 @@ impl Pipeline {
             .collect();
 
         lap(&mut t.merge_refine_classify);
+        // Departure: a reference edge bounds the top surface, so it is a
+        // step in brightness; a thin line with the same surface on both
+        // sides (a cable or pipe on the seabed, a crack, a seam) is not.
+        let surface_edges: Vec<ClassifiedLine> = if p.reject_ridges {
+            let k = fp.scale;
+            lines
+                .iter()
+                .filter(|l| {
+                    !l.class.is_horizontal()
+                        || !edge_profile(&pre.gray, &l.segment, 1.5 * k, 6.0 * k, 15.0 * k)
+                            .map_or(false, |pr| pr.is_ridge())
+                })
+                .copied()
+                .collect()
+        } else {
+            lines.clone()
+        };
         let rotation = reference_line(
-            &lines,
+            &surface_edges,
             p.refine_lines.then_some(p.reference_min_length * w as f64),
             &camera,
             3.0,
@@ -338,13 +358,23 @@ impl Pipeline {
                 .filter(|l| l.class.is_vertical())
                 .map(|l| *l.line())
                 .collect();
-            let margin = fp.border as f64 + 3.0;
+            // An edge run stops a little short of the masked border (the
+            // blur's reach, the run's gap rule): an end this close to the
+            // border is where the edge leaves the frame, not a corner.
+            let margin = fp.border as f64 + (0.02 * w as f64).max(3.0);
             let edge = if p.refine_lines {
                 extend_to_corners(&r.reference.segment, &verticals, w as f64, h as f64, margin)
             } else {
                 r.reference.segment
             };
-            estimate_translation(&edge, &camera, p.offset_tolerance, p.camera.camera_height_m)
+            let t =
+                estimate_translation(&edge, &camera, p.offset_tolerance, p.camera.camera_height_m);
+            if p.refine_lines {
+                let visible = &r.reference.segment;
+                t.towards_open_end(open_end_side(visible, &edge, w as f64, h as f64, margin))
+            } else {
+                t
+            }
         });
 
         lap(&mut t.guidance);

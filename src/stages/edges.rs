@@ -6,7 +6,7 @@ use super::preprocess::Preprocessed;
 use crate::geometry::Point;
 use crate::params::{FrameParams, Params};
 use anyhow::Result;
-use opencv::core::{self, Mat, Size, Vector};
+use opencv::core::{self, Mat, Scalar, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -83,9 +83,51 @@ pub fn edge_map(
         core::bitwise_or_def(&canny, &grey_edges, &mut both)?;
         canny = both;
     }
+    if fp.edge_min_extent > 1 {
+        canny = drop_short_chains(&canny, fp.edge_min_extent)?;
+    }
     let mut edges = Mat::default();
     core::bitwise_and_def(&canny, keep_mask, &mut edges)?;
     Ok(EdgeMap { edges })
+}
+
+/// Keeps the 8-connected edge chains whose bounding box spans at least
+/// `min_extent` px in x or in y. Departure from the thesis: a drifting
+/// particle leaves a closed ring a blur-width across, and a row of rings
+/// collects enough Hough votes to become a "line" in open water; the
+/// module's edges are chains many times longer.
+pub fn drop_short_chains(edges: &Mat, min_extent: i32) -> Result<Mat> {
+    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
+    let n = imgproc::connected_components_with_stats(
+        edges,
+        &mut labels,
+        &mut stats,
+        &mut centroids,
+        8,
+        core::CV_32S,
+    )?;
+    let mut keep = vec![false; n.max(0) as usize];
+    for (i, k) in keep.iter_mut().enumerate().skip(1) {
+        let w = *stats.at_2d::<i32>(i as i32, imgproc::CC_STAT_WIDTH)?;
+        let h = *stats.at_2d::<i32>(i as i32, imgproc::CC_STAT_HEIGHT)?;
+        *k = w.max(h) >= min_extent;
+    }
+    let mut out = Mat::new_rows_cols_with_default(
+        edges.rows(),
+        edges.cols(),
+        core::CV_8UC1,
+        Scalar::all(0.0),
+    )?;
+    for y in 0..edges.rows() {
+        let lab = labels.at_row::<i32>(y)?;
+        let row = out.at_row_mut::<u8>(y)?;
+        for (o, l) in row.iter_mut().zip(lab) {
+            if *l > 0 && keep[*l as usize] {
+                *o = 255;
+            }
+        }
+    }
+    Ok(out)
 }
 
 impl EdgeMap {
@@ -106,7 +148,7 @@ impl EdgeMap {
 mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
-    use opencv::core::{Rect, Scalar};
+    use opencv::core::Rect;
 
     #[test]
     fn contrast_stretch_maps_percentiles_to_full_range() {
@@ -181,5 +223,43 @@ mod tests {
             .points()
             .unwrap()
             .is_empty());
+    }
+
+    #[test]
+    fn rings_are_dropped_long_chains_kept() {
+        let mut e =
+            Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for c in [(40, 40), (80, 40), (120, 40), (160, 40)] {
+            imgproc::circle(
+                &mut e,
+                core::Point::new(c.0, c.1),
+                6,
+                Scalar::all(255.0),
+                1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        imgproc::line(
+            &mut e,
+            core::Point::new(20, 150),
+            core::Point::new(60, 170),
+            Scalar::all(255.0),
+            1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let kept = drop_short_chains(&e, 20).unwrap();
+        // The 13-px rings are gone, the 40-px diagonal is whole.
+        for y in 0..80 {
+            assert!(kept.at_row::<u8>(y).unwrap().iter().all(|v| *v == 0));
+        }
+        let line_px = |m: &Mat| {
+            core::count_non_zero(&Mat::roi(m, Rect::new(0, 140, 300, 60)).unwrap()).unwrap()
+        };
+        assert_eq!(line_px(&kept), line_px(&e));
+        assert!(line_px(&e) >= 40);
     }
 }

@@ -9,6 +9,7 @@ pub mod interference;
 pub mod labels;
 pub mod merge;
 pub mod preprocess;
+pub mod profile;
 pub mod refine;
 pub mod rotation;
 pub mod suggestion;

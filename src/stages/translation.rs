@@ -54,6 +54,50 @@ pub fn extend_to_corners(
     out
 }
 
+/// The x direction (-1 left, +1 right) in which the side runs out of the
+/// frame when exactly one of its ends is open: at the border in the visible
+/// `edge` and not moved to a corner by [`extend_to_corners`] (`extended`).
+/// That end is not a corner, so the side's true midpoint lies farther that
+/// way than the midpoint found. `None` when both or neither end are open.
+pub fn open_end_side(
+    edge: &Segment,
+    extended: &Segment,
+    width: f64,
+    height: f64,
+    margin: f64,
+) -> Option<f64> {
+    let at_border = |p: Point| {
+        p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
+    };
+    let start_open = at_border(edge.start) && extended.start == edge.start;
+    let end_open = at_border(edge.end) && extended.end == edge.end;
+    let (open, closed) = match (start_open, end_open) {
+        (true, false) => (extended.start, extended.end),
+        (false, true) => (extended.end, extended.start),
+        _ => return None,
+    };
+    let dx = open.x - closed.x;
+    (dx.abs() > 1.0).then_some(dx.signum())
+}
+
+impl Translation {
+    /// Departure: with one end of the side out of view, a visible midpoint
+    /// within the hold tolerance does not mean centred; the vehicle must
+    /// move towards the open end until the far corner comes into view.
+    pub fn towards_open_end(mut self, side: Option<f64>) -> Translation {
+        // Beyond the tolerance on the other side the measurement stands:
+        // the open end only moves the true midpoint towards it.
+        if let (Some(side), Direction::Hold) = (side, self.direction) {
+            self.direction = if side < 0.0 {
+                Direction::Left
+            } else {
+                Direction::Right
+            };
+        }
+        self
+    }
+}
+
 fn intersection(a: &Line, b: &Line) -> Option<Point> {
     let ((c1, s1), (c2, s2)) = (a.normal(), b.normal());
     let det = c1 * s2 - s1 * c2;
@@ -139,6 +183,40 @@ mod tests {
         assert_eq!(
             extend_to_corners(&inner, &[corner], 1280.0, 720.0, 13.0),
             inner
+        );
+    }
+
+    #[test]
+    fn one_open_end_means_move_towards_it_even_within_tolerance() {
+        let cam = Camera::from_hfov(1280, 720, 60.0, 45.0);
+        // Runs out of the frame on the left; the right corner is at 1220.
+        let seg = segment(Point::new(2.0, 400.0), Point::new(1220.0, 380.0));
+        let side = open_end_side(&seg, &seg, 1280.0, 720.0, 13.0);
+        assert_eq!(side, Some(-1.0));
+        let t = estimate_translation(&seg, &cam, 0.03, None);
+        assert_eq!(t.direction, Direction::Hold);
+        assert_eq!(t.towards_open_end(side).direction, Direction::Left);
+        // Both ends inside, or both at the border: no open end.
+        let inner = segment(Point::new(300.0, 400.0), Point::new(990.0, 400.0));
+        assert_eq!(open_end_side(&inner, &inner, 1280.0, 720.0, 13.0), None);
+        let across = segment(Point::new(1.0, 400.0), Point::new(1279.0, 400.0));
+        assert_eq!(open_end_side(&across, &across, 1280.0, 720.0, 13.0), None);
+        // Across the frame, with the right end moved to a corner beyond
+        // it: the left end is the open one.
+        let mut cornered = across;
+        cornered.end = Point::new(1400.0, 400.0);
+        assert_eq!(
+            open_end_side(&across, &cornered, 1280.0, 720.0, 13.0),
+            Some(-1.0)
+        );
+        // A target clearly on the other side stays as measured.
+        let far = estimate_translation(&inner, &cam, 0.03, None);
+        let mut right = far;
+        right.offset_px = 80.0;
+        right.direction = Direction::Right;
+        assert_eq!(
+            right.towards_open_end(Some(-1.0)).direction,
+            Direction::Right
         );
     }
 

@@ -1,0 +1,180 @@
+//! Cross-section of a refined line in the grey image: is it a step between
+//! two surfaces (an edge of the module's top, a beam against the seabed) or
+//! a thin ridge or groove with the same surface on both sides (a cable, a
+//! pipe, a crack, a seam in the seabed)?
+//!
+//! Canny marks both kinds, and Hough cannot tell them apart; the thesis
+//! takes either as a structure line. Only a step bounds a surface.
+
+use super::refine::Segment;
+use anyhow::Result;
+use opencv::core::Mat;
+use opencv::prelude::*;
+
+/// Mean grey levels across a line, averaged along its segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeProfile {
+    /// Mean of the band on the normal's negative side.
+    pub below: f64,
+    /// Mean of the band on the line (within `core` px).
+    pub centre: f64,
+    /// Mean of the band on the normal's positive side.
+    pub above: f64,
+    /// Samples taken on each side.
+    pub samples: usize,
+}
+
+impl EdgeProfile {
+    /// Grey-level difference between the two sides.
+    pub fn step(&self) -> f64 {
+        (self.above - self.below).abs()
+    }
+
+    /// How far the line itself stands out from the mean of its sides.
+    pub fn ridge(&self) -> f64 {
+        (self.centre - 0.5 * (self.above + self.below)).abs()
+    }
+
+    /// A thin line on one surface rather than the border of two: its
+    /// centre departs from both sides by more than the sides differ.
+    pub fn is_ridge(&self) -> bool {
+        self.samples > 0 && self.ridge() > self.step()
+    }
+}
+
+/// Samples the grey image along `segment` every `spacing` px: a band within
+/// `core` px of the line and two bands `near..far` px away on either side.
+pub fn edge_profile(
+    grey: &Mat,
+    segment: &Segment,
+    core: f64,
+    near: f64,
+    far: f64,
+) -> Result<EdgeProfile> {
+    let (w, h) = (grey.cols(), grey.rows());
+    let (dx, dy) = (
+        segment.end.x - segment.start.x,
+        segment.end.y - segment.start.y,
+    );
+    let length = dx.hypot(dy);
+    let mut profile = EdgeProfile {
+        below: 0.0,
+        centre: 0.0,
+        above: 0.0,
+        samples: 0,
+    };
+    if length < 1.0 || w == 0 || h == 0 {
+        return Ok(profile);
+    }
+    let (ux, uy) = (dx / length, dy / length);
+    // The unit normal: perpendicular to the direction of the segment.
+    let (nx, ny) = (-uy, ux);
+    let data = grey.data_bytes()?;
+    let stride = grey.mat_step().get(0).copied().unwrap_or(0);
+    let at = |x: f64, y: f64| -> Option<f64> {
+        let (xi, yi) = (x.round() as i32, y.round() as i32);
+        if xi < 0 || yi < 0 || xi >= w || yi >= h {
+            return None;
+        }
+        data.get(yi as usize * stride + xi as usize)
+            .map(|v| *v as f64)
+    };
+    let steps = length.floor() as usize;
+    let offsets = |a: f64, b: f64| {
+        let n = (b - a).ceil().max(1.0) as usize;
+        (0..=n).map(move |i| a + (b - a) * i as f64 / n as f64)
+    };
+    let (mut sb, mut sc, mut sa) = (0.0, 0.0, 0.0);
+    let (mut nb, mut nc, mut na) = (0usize, 0usize, 0usize);
+    for i in 0..=steps {
+        let t = i as f64;
+        let (px, py) = (segment.start.x + ux * t, segment.start.y + uy * t);
+        // Only positions where all three bands are inside the frame count,
+        // so the means compare like with like.
+        let below: Vec<f64> = offsets(near, far)
+            .filter_map(|o| at(px - nx * o, py - ny * o))
+            .collect();
+        let above: Vec<f64> = offsets(near, far)
+            .filter_map(|o| at(px + nx * o, py + ny * o))
+            .collect();
+        let centre: Vec<f64> = offsets(-core, core)
+            .filter_map(|o| at(px + nx * o, py + ny * o))
+            .collect();
+        if below.is_empty() || above.is_empty() || centre.is_empty() {
+            continue;
+        }
+        sb += below.iter().sum::<f64>() / below.len() as f64;
+        sa += above.iter().sum::<f64>() / above.len() as f64;
+        sc += centre.iter().sum::<f64>() / centre.len() as f64;
+        nb += 1;
+        na += 1;
+        nc += 1;
+    }
+    if nb == 0 {
+        return Ok(profile);
+    }
+    profile.below = sb / nb as f64;
+    profile.above = sa / na as f64;
+    profile.centre = sc / nc as f64;
+    profile.samples = nb;
+    Ok(profile)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Line, Point};
+    use opencv::core::{self, Point as CvPoint, Rect, Scalar};
+    use opencv::imgproc;
+
+    fn segment(y: f64, w: f64) -> Segment {
+        Segment {
+            line: Line::through(Point::new(10.0, y), Point::new(w - 10.0, y)),
+            start: Point::new(10.0, y),
+            end: Point::new(w - 10.0, y),
+            support: 100,
+        }
+    }
+
+    #[test]
+    fn a_step_is_not_a_ridge_a_groove_is() {
+        let mut img =
+            Mat::new_rows_cols_with_default(100, 200, core::CV_8UC1, Scalar::all(40.0)).unwrap();
+        // A bright surface below y = 50.
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(0, 50, 200, 50),
+            Scalar::all(120.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let step = edge_profile(&img, &segment(50.0, 200.0), 1.0, 4.0, 10.0).unwrap();
+        assert!(step.step() > 70.0 && !step.is_ridge(), "{step:?}");
+
+        // A 3-px dark groove on a uniform surface at y = 25.
+        imgproc::line(
+            &mut img,
+            CvPoint::new(0, 25),
+            CvPoint::new(199, 25),
+            Scalar::all(20.0),
+            3,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let groove = edge_profile(&img, &segment(25.0, 200.0), 1.0, 4.0, 10.0).unwrap();
+        assert!(groove.is_ridge(), "{groove:?}");
+        assert!(groove.step() < 1.0 && groove.ridge() > 15.0, "{groove:?}");
+    }
+
+    #[test]
+    fn a_segment_outside_the_frame_has_no_samples() {
+        let img =
+            Mat::new_rows_cols_with_default(50, 50, core::CV_8UC1, Scalar::all(40.0)).unwrap();
+        let p = edge_profile(&img, &segment(500.0, 50.0), 1.0, 4.0, 10.0).unwrap();
+        assert_eq!(p.samples, 0);
+        assert!(!p.is_ridge());
+    }
+}
