@@ -117,27 +117,73 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
     Ok(keep)
 }
 
-/// The thesis's shadow model: the closing of the grey image, and the
-/// closing minus V (dark strokes on light plates).
-pub fn shadow_model(pre: &Preprocessed, fp: &FrameParams) -> Result<(Mat, Mat)> {
+/// Which image the shadow model closes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reading {
+    /// The thesis: closing(grey) - V. Zero on saturated colours (grey < V
+    /// there), so yellow beams and coloured clutter stay dark; but under a
+    /// colour cast V exceeds grey on every surface by the cast's strength
+    /// (25 levels in green water), which swallows the 6-10 levels of text
+    /// on a hazy plate.
+    GreyMinusV,
+    /// Departure: closing(V) - V, a black-hat on one channel, which measures
+    /// the strokes whatever the cast. It also answers on gaps in beams and
+    /// on texture, so only text on a plate that stands out is kept.
+    BlackHatV,
+}
+
+/// The thesis's shadow model: the closing of the grey (or V) image, and
+/// the closing minus V (dark strokes on light plates).
+pub fn shadow_model(pre: &Preprocessed, fp: &FrameParams, reading: Reading) -> Result<(Mat, Mat)> {
     let kernel = imgproc::get_structuring_element_def(
         imgproc::MORPH_RECT,
         Size::new(fp.label_close, fp.label_close),
     )?;
+    let source = match reading {
+        Reading::GreyMinusV => &pre.gray,
+        Reading::BlackHatV => &pre.v,
+    };
     let mut closed = Mat::default();
-    imgproc::morphology_ex_def(&pre.gray, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
+    imgproc::morphology_ex_def(source, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
     let mut shadowless = Mat::default();
     core::subtract_def(&closed, &pre.v, &mut shadowless)?;
     Ok((closed, shadowless))
 }
 
+/// Label boxes: the thesis's reading; and (departure) the plates that the
+/// cast-proof reading finds where the thesis's found nothing.
 pub fn detect_labels(
     pre: &Preprocessed,
     keep_mask: &Mat,
     params: &Params,
     fp: &FrameParams,
 ) -> Result<Vec<LabelBox>> {
-    let (closed, shadowless) = shadow_model(pre, fp)?;
+    let mut boxes = labels_of(pre, keep_mask, params, fp, Reading::GreyMinusV)?;
+    if !params.thesis_method {
+        for extra in labels_of(pre, keep_mask, params, fp, Reading::BlackHatV)? {
+            if !boxes.iter().any(|b| overlaps(b, &extra)) {
+                boxes.push(extra);
+            }
+        }
+        boxes.sort_by_key(|b| (b.y, b.x));
+    }
+    Ok(boxes)
+}
+
+fn overlaps(a: &LabelBox, b: &LabelBox) -> bool {
+    let ix = (a.x + a.w).min(b.x + b.w) - a.x.max(b.x);
+    let iy = (a.y + a.h).min(b.y + b.h) - a.y.max(b.y);
+    ix > 0 && iy > 0
+}
+
+fn labels_of(
+    pre: &Preprocessed,
+    keep_mask: &Mat,
+    params: &Params,
+    fp: &FrameParams,
+    reading: Reading,
+) -> Result<Vec<LabelBox>> {
+    let (closed, shadowless) = shadow_model(pre, fp, reading)?;
     // Departure: the black-hat scales with the light on the plate. As a
     // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
     // reads as it does on a bright one; the floor of 40 grey levels keeps
@@ -245,7 +291,28 @@ pub fn detect_labels(
     let words = if params.thesis_method {
         words
     } else {
-        merge_words(words)
+        // Departure: the box is the plate, found around its text; where no
+        // plate stands out (text on a large light surface), the text box.
+        let (plates, loose) = grow_plates(&closed, &ink, &words, params, fp)?;
+        for r in merge_overlapping(plates) {
+            let area = (r.width as f64) * (r.height as f64);
+            if area < params.label_min_area * frame_area
+                || area > params.label_max_area * frame_area
+            {
+                continue;
+            }
+            out.push(LabelBox {
+                x: r.x,
+                y: r.y,
+                w: r.width,
+                h: r.height,
+                ink: ink_of(r)?,
+            });
+        }
+        match reading {
+            Reading::GreyMinusV => merge_words(loose),
+            Reading::BlackHatV => Vec::new(),
+        }
     };
     for r in words {
         let area = (r.width as f64) * (r.height as f64);
@@ -284,6 +351,161 @@ pub fn detect_labels(
     }
     out.sort_by_key(|b| (b.y, b.x));
     Ok(out)
+}
+
+/// The light plates that carry the text blobs `words`: in a window around
+/// each blob, the closing of the grey image (text strokes filled) split by
+/// Otsu; each bright component that holds ink, stands out from the rest of
+/// the window and lies inside it is a plate. Plates are found whatever
+/// their rotation in the image, and two plates side by side stay two even
+/// where the density blur joined their text. Blobs with no such plate are
+/// returned as they are.
+fn grow_plates(
+    closed: &Mat,
+    ink: &Mat,
+    words: &[Rect],
+    params: &Params,
+    fp: &FrameParams,
+) -> Result<(Vec<Rect>, Vec<Rect>)> {
+    let (w, h) = (closed.cols(), closed.rows());
+    let mut plates = Vec::new();
+    let mut loose = Vec::new();
+    for &word in words {
+        let margin = word.width.max(word.height) / 2 + fp.label_close;
+        let x0 = (word.x - margin).max(0);
+        let y0 = (word.y - margin).max(0);
+        let x1 = (word.x + word.width + margin).min(w);
+        let y1 = (word.y + word.height + margin).min(h);
+        let window = Rect::new(x0, y0, x1 - x0, y1 - y0);
+        let found = plates_in_window(closed, ink, window, word, params, fp)?;
+        if found.is_empty() {
+            loose.push(word);
+        } else {
+            plates.extend(found);
+        }
+    }
+    Ok((plates, loose))
+}
+
+/// Least difference, in grey levels, between a plate and the rest of its
+/// window: below it, Otsu split texture, not a plate from its surface.
+const PLATE_CONTRAST: f64 = 5.0;
+
+fn plates_in_window(
+    closed: &Mat,
+    ink: &Mat,
+    window: Rect,
+    word: Rect,
+    params: &Params,
+    fp: &FrameParams,
+) -> Result<Vec<Rect>> {
+    // Opened with the closing's kernel: particles of marine snow, brighter
+    // than any plate, would take Otsu's bright class for themselves.
+    let kernel = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(fp.label_close, fp.label_close),
+    )?;
+    let mut sub = Mat::default();
+    imgproc::morphology_ex_def(
+        &Mat::roi(closed, window)?,
+        &mut sub,
+        imgproc::MORPH_OPEN,
+        &kernel,
+    )?;
+    let word_area = (word.width as f64) * (word.height as f64);
+    let mut bright = Mat::default();
+    let level = imgproc::threshold(
+        &sub,
+        &mut bright,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )?;
+    let mut dark = Mat::default();
+    core::bitwise_not_def(&bright, &mut dark)?;
+    let dark_mean = core::mean(&sub, &dark)?[0];
+    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
+    let n = imgproc::connected_components_with_stats(
+        &bright,
+        &mut labels,
+        &mut stats,
+        &mut centroids,
+        4,
+        core::CV_32S,
+    )?;
+    let ink_window = Mat::roi(ink, window)?;
+    let mut found = Vec::new();
+    for i in 1..n {
+        let stat = |k: i32| stats.at_2d::<i32>(i, k).map(|v| *v);
+        let r = Rect::new(
+            stat(imgproc::CC_STAT_LEFT)?,
+            stat(imgproc::CC_STAT_TOP)?,
+            stat(imgproc::CC_STAT_WIDTH)?,
+            stat(imgproc::CC_STAT_HEIGHT)?,
+        );
+        // A component reaching the window's edge continues beyond it: a
+        // light surface, not a plate. At the frame's edge the frame cuts
+        // the plate, which is still one.
+        let inside_x = (r.x > 0 || window.x == 0)
+            && (r.x + r.width < window.width || window.x + window.width == closed.cols());
+        let inside_y = (r.y > 0 || window.y == 0)
+            && (r.y + r.height < window.height || window.y + window.height == closed.rows());
+        if !(inside_x && inside_y) {
+            continue;
+        }
+        let area = stat(imgproc::CC_STAT_AREA)? as f64;
+        let box_area = (r.width as f64) * (r.height as f64);
+        // Plates are compact (a plate turned 45 deg fills a third of its
+        // box): a thin or ragged component is a beam edge or texture that
+        // Otsu caught. And a plate carries a good part of its text blob.
+        let overlap = (r.x + r.width).min(word.x - window.x + word.width) - r.x.max(word.x - window.x);
+        let overlap_y =
+            (r.y + r.height).min(word.y - window.y + word.height) - r.y.max(word.y - window.y);
+        let shared = (overlap.max(0) as f64) * (overlap_y.max(0) as f64);
+        if box_area <= 0.0 || area < 0.25 * box_area || shared < 0.2 * word_area {
+            continue;
+        }
+        let mut component = Mat::default();
+        core::compare(&labels, &Scalar::all(i as f64), &mut component, core::CMP_EQ)?;
+        let plate_mean = core::mean(&sub, &component)?[0];
+        if plate_mean - dark_mean < PLATE_CONTRAST.max(0.1 * level) {
+            continue;
+        }
+        let ink_inside = core::count_non_zero(&Mat::roi(&ink_window, r)?)? as f64;
+        if ink_inside < params.label_min_ink * box_area {
+            continue;
+        }
+        found.push(Rect::new(window.x + r.x, window.y + r.y, r.width, r.height));
+    }
+    Ok(found)
+}
+
+/// Unions boxes that overlap by more than half of the smaller one: the
+/// same plate found from two of its words.
+pub fn merge_overlapping(mut rects: Vec<Rect>) -> Vec<Rect> {
+    loop {
+        let mut merged = false;
+        'outer: for i in 0..rects.len() {
+            for j in i + 1..rects.len() {
+                let (a, b) = (rects[i], rects[j]);
+                let ix = (a.x + a.width).min(b.x + b.width) - a.x.max(b.x);
+                let iy = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
+                let smaller = (a.width * a.height).min(b.width * b.height);
+                if ix > 0 && iy > 0 && 2 * ix * iy > smaller {
+                    let (x0, y0) = (a.x.min(b.x), a.y.min(b.y));
+                    let x1 = (a.x + a.width).max(b.x + b.width);
+                    let y1 = (a.y + a.height).max(b.y + b.height);
+                    rects[i] = Rect::new(x0, y0, x1 - x0, y1 - y0);
+                    rects.swap_remove(j);
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+        if !merged {
+            return rects;
+        }
+    }
 }
 
 /// Joins blobs that are words of one text line: they overlap vertically by
