@@ -184,6 +184,12 @@ fn labels_of(
     reading: Reading,
 ) -> Result<Vec<LabelBox>> {
     let (closed, shadowless) = shadow_model(pre, fp, reading)?;
+    // Text found this way must sit on a plate that stands out, which lets
+    // fainter ink count.
+    let sensitivity = match reading {
+        Reading::GreyMinusV => 1.0,
+        Reading::BlackHatV => PLATE_INK_SENSITIVITY,
+    };
     // Departure: the black-hat scales with the light on the plate. As a
     // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
     // reads as it does on a bright one; the floor of 40 grey levels keeps
@@ -204,7 +210,7 @@ fn labels_of(
     imgproc::threshold(
         &masked,
         &mut cut,
-        params.label_noise_floor,
+        params.label_noise_floor * sensitivity,
         0.0,
         imgproc::THRESH_TOZERO,
     )?;
@@ -213,7 +219,7 @@ fn labels_of(
     imgproc::threshold(
         &cut,
         &mut ink,
-        params.label_ink_level,
+        params.label_ink_level * sensitivity,
         255.0,
         imgproc::THRESH_BINARY,
     )?;
@@ -314,6 +320,7 @@ fn labels_of(
             Reading::BlackHatV => Vec::new(),
         }
     };
+    let plates = out.len();
     for r in words {
         let area = (r.width as f64) * (r.height as f64);
         if area <= 0.0 {
@@ -329,6 +336,11 @@ fn labels_of(
         }
         let ink_fraction = ink_of(r)?;
         if ink_fraction < params.label_min_ink {
+            continue;
+        }
+        // Departure: text is a row of separate letters; a dark bar or pipe
+        // on a light surface is one or two long strokes.
+        if !params.thesis_method && letters_in(&ink, r)? < MIN_LETTERS {
             continue;
         }
         // The blob is the text; the plate around it has a margin of about
@@ -349,7 +361,54 @@ fn labels_of(
             ink: ink_fraction,
         });
     }
+    if !params.thesis_method {
+        let loose = out.split_off(plates);
+        out = absorb_loose(out, loose, &ink)?;
+    }
     out.sort_by_key(|b| (b.y, b.x));
+    Ok(out)
+}
+
+/// Text boxes found without a plate that touch a plate box are words of
+/// that plate (dropped); those that touch each other are parts of one
+/// turned line of text, which the word rule (side by side, level) missed
+/// (joined).
+fn absorb_loose(plates: Vec<LabelBox>, loose: Vec<LabelBox>, ink: &Mat) -> Result<Vec<LabelBox>> {
+    let rect = |b: &LabelBox| Rect::new(b.x, b.y, b.w, b.h);
+    let touching = |a: Rect, b: Rect| {
+        a.x <= b.x + b.width
+            && b.x <= a.x + a.width
+            && a.y <= b.y + b.height
+            && b.y <= a.y + a.height
+    };
+    let free: Vec<Rect> = loose
+        .iter()
+        .map(rect)
+        .filter(|r| !plates.iter().any(|p| touching(rect(p), *r)))
+        .collect();
+    let mut joined: Vec<Rect> = Vec::new();
+    for r in free {
+        let mut r = r;
+        while let Some(i) = joined.iter().position(|j| touching(*j, r)) {
+            let j = joined.swap_remove(i);
+            let (x0, y0) = (j.x.min(r.x), j.y.min(r.y));
+            let x1 = (j.x + j.width).max(r.x + r.width);
+            let y1 = (j.y + j.height).max(r.y + r.height);
+            r = Rect::new(x0, y0, x1 - x0, y1 - y0);
+        }
+        joined.push(r);
+    }
+    let mut out = plates;
+    for r in joined {
+        let area = (r.width as f64 * r.height as f64).max(1.0);
+        out.push(LabelBox {
+            x: r.x,
+            y: r.y,
+            w: r.width,
+            h: r.height,
+            ink: core::count_non_zero(&Mat::roi(ink, r)?)? as f64 / area,
+        });
+    }
     Ok(out)
 }
 
@@ -450,7 +509,17 @@ fn plates_in_window(
             && (r.x + r.width < window.width || window.x + window.width == closed.cols());
         let inside_y = (r.y > 0 || window.y == 0)
             && (r.y + r.height < window.height || window.y + window.height == closed.rows());
-        if !(inside_x && inside_y) {
+        let frame_sides = [
+            window.x + r.x == 0,
+            window.y + r.y == 0,
+            window.x + r.x + r.width == closed.cols(),
+            window.y + r.y + r.height == closed.rows(),
+        ]
+        .iter()
+        .filter(|t| **t)
+        .count();
+        // Cut by the frame on two sides, it is the corner of some surface.
+        if !(inside_x && inside_y) || frame_sides > 1 {
             continue;
         }
         let area = stat(imgproc::CC_STAT_AREA)? as f64;
@@ -458,7 +527,8 @@ fn plates_in_window(
         // Plates are compact (a plate turned 45 deg fills a third of its
         // box): a thin or ragged component is a beam edge or texture that
         // Otsu caught. And a plate carries a good part of its text blob.
-        let overlap = (r.x + r.width).min(word.x - window.x + word.width) - r.x.max(word.x - window.x);
+        let overlap =
+            (r.x + r.width).min(word.x - window.x + word.width) - r.x.max(word.x - window.x);
         let overlap_y =
             (r.y + r.height).min(word.y - window.y + word.height) - r.y.max(word.y - window.y);
         let shared = (overlap.max(0) as f64) * (overlap_y.max(0) as f64);
@@ -466,7 +536,12 @@ fn plates_in_window(
             continue;
         }
         let mut component = Mat::default();
-        core::compare(&labels, &Scalar::all(i as f64), &mut component, core::CMP_EQ)?;
+        core::compare(
+            &labels,
+            &Scalar::all(i as f64),
+            &mut component,
+            core::CMP_EQ,
+        )?;
         let plate_mean = core::mean(&sub, &component)?[0];
         if plate_mean - dark_mean < PLATE_CONTRAST.max(0.1 * level) {
             continue;
@@ -475,9 +550,45 @@ fn plates_in_window(
         if ink_inside < params.label_min_ink * box_area {
             continue;
         }
-        found.push(Rect::new(window.x + r.x, window.y + r.y, r.width, r.height));
+        let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
+        if letters_in(ink, plate)? < MIN_PLATE_LETTERS {
+            continue;
+        }
+        found.push(plate);
     }
     Ok(found)
+}
+
+/// Ink and noise levels of the plate-only reading, relative to the
+/// thesis reading's.
+const PLATE_INK_SENSITIVITY: f64 = 0.5;
+
+/// A text box without a plate holds at least this many separate strokes.
+const MIN_LETTERS: usize = 4;
+
+/// A plate carries text of at least this many separate strokes (its
+/// outline and the plate's contrast vouch for the rest).
+const MIN_PLATE_LETTERS: usize = 2;
+
+/// Separate ink strokes of a few pixels or more in `r`.
+fn letters_in(ink: &Mat, r: Rect) -> Result<usize> {
+    let roi = Mat::roi(ink, r)?.try_clone()?;
+    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
+    let n = imgproc::connected_components_with_stats(
+        &roi,
+        &mut labels,
+        &mut stats,
+        &mut centroids,
+        8,
+        core::CV_32S,
+    )?;
+    let mut letters = 0;
+    for i in 1..n {
+        if *stats.at_2d::<i32>(i, imgproc::CC_STAT_AREA)? >= 4 {
+            letters += 1;
+        }
+    }
+    Ok(letters)
 }
 
 /// Unions boxes that overlap by more than half of the smaller one: the
