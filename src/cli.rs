@@ -388,6 +388,9 @@ pub struct AnalysisArgs {
     /// Let thin ridge or groove lines (same surface on both sides: cables, cracks) be the reference edge, as the thesis does.
     #[arg(long, help_heading = "Lines")]
     pub allow_ridges: bool,
+    /// Video: judge every frame alone, as the thesis (default: a frame whose reference edge jumps away from the edge tracked over the last frames takes its own candidate that continues the track).
+    #[arg(long, help_heading = "Guidance")]
+    pub independent_frames: bool,
     /// Hough distance resolution, px.
     #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
     pub hough_rho_px: f64,
@@ -464,6 +467,7 @@ impl AnalysisArgs {
             grey_edges: !self.no_grey_edges,
             edge_min_extent_px: self.edge_min_extent_px,
             reject_ridges: !self.allow_ridges,
+            track_reference: !self.independent_frames,
             hough_rho_px: self.hough_rho_px,
             hough_theta_deg: self.hough_theta_deg,
             hough_votes: self.hough_votes,

@@ -21,5 +21,6 @@ pub mod runner;
 pub mod scene;
 pub mod stages;
 pub mod synth;
+pub mod temporal;
 pub mod timeline;
 pub mod video;

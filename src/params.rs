@@ -54,6 +54,8 @@ pub struct Params {
     /// A line whose centre stands out from both its sides more than the
     /// sides differ (a cable, a crack) cannot be the reference edge.
     pub reject_ridges: bool,
+    /// Video: track the reference edge across frames (see `temporal`).
+    pub track_reference: bool,
     pub hough_rho_px: f64,
     pub hough_theta_deg: f64,
     /// Hough accumulator threshold at the reference height.
@@ -127,6 +129,7 @@ impl Default for Params {
             grey_edges: true,
             edge_min_extent_px: 15.0,
             reject_ridges: true,
+            track_reference: true,
             hough_rho_px: 1.0,
             hough_theta_deg: 1.0,
             hough_votes: 60.0,
@@ -241,6 +244,7 @@ impl Params {
         self.grey_edges = false;
         self.edge_min_extent_px = 0.0;
         self.reject_ridges = false;
+        self.track_reference = false;
         self.label_noise_floor = 0.0;
         self
     }

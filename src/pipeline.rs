@@ -37,6 +37,12 @@ pub struct FrameAnalysis {
     /// Merged lines, strongest first. Lines whose normal no image line can
     /// have are dropped (they never cross the frame).
     pub lines: Vec<ClassifiedLine>,
+    /// The lines that could be the reference edge (surface edges, level
+    /// enough and long enough), for tracking it across video frames.
+    pub candidates: Vec<ClassifiedLine>,
+    /// The reference was taken from `candidates` to agree with the edge
+    /// tracked over the previous frames, not by the single-frame rule.
+    pub reference_from_track: bool,
     pub rotation: Option<Rotation>,
     pub maneuver: Option<Maneuver>,
     pub vanishing_point: Option<Point>,
@@ -93,7 +99,7 @@ impl FrameAnalysis {
             s.start = k.point(s.start);
             s.end = k.point(s.end);
         };
-        for l in &mut self.lines {
+        for l in self.lines.iter_mut().chain(self.candidates.iter_mut()) {
             segment(&mut l.segment);
         }
         if let Some(r) = &mut self.rotation {
@@ -330,13 +336,17 @@ impl Pipeline {
         } else {
             lines.clone()
         };
-        let rotation = reference_line(
-            &surface_edges,
-            p.refine_lines.then_some(p.reference_min_length * w as f64),
-            &camera,
-            3.0,
-        )
-        .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
+        let min_length = p.refine_lines.then_some(p.reference_min_length * w as f64);
+        let candidates: Vec<ClassifiedLine> = surface_edges
+            .iter()
+            .filter(|l| l.class.is_horizontal())
+            .filter(|l| {
+                min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m)
+            })
+            .copied()
+            .collect();
+        let rotation = reference_line(&surface_edges, min_length, &camera, 3.0)
+            .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
         let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
         let verticals: Vec<AnchoredLine> = lines
             .iter()
@@ -352,30 +362,9 @@ impl Pipeline {
         } else {
             vertical_vanishing_point(&verticals, &camera)
         };
-        let translation = rotation.as_ref().map(|r| {
-            let verticals: Vec<_> = lines
-                .iter()
-                .filter(|l| l.class.is_vertical())
-                .map(|l| *l.line())
-                .collect();
-            // An edge run stops a little short of the masked border (the
-            // blur's reach, the run's gap rule): an end this close to the
-            // border is where the edge leaves the frame, not a corner.
-            let margin = fp.border as f64 + (0.02 * w as f64).max(3.0);
-            let edge = if p.refine_lines {
-                extend_to_corners(&r.reference.segment, &verticals, w as f64, h as f64, margin)
-            } else {
-                r.reference.segment
-            };
-            let t =
-                estimate_translation(&edge, &camera, p.offset_tolerance, p.camera.camera_height_m);
-            if p.refine_lines {
-                let visible = &r.reference.segment;
-                t.towards_open_end(open_end_side(visible, &edge, w as f64, h as f64, margin))
-            } else {
-                t
-            }
-        });
+        let translation = rotation
+            .as_ref()
+            .map(|r| translation_of(p, r, &lines, &camera, (w, h), fp.border));
 
         lap(&mut t.guidance);
         let labels = if with_labels {
@@ -392,6 +381,8 @@ impl Pipeline {
             camera,
             hough_count: hough.len(),
             lines,
+            candidates,
+            reference_from_track: false,
             rotation,
             maneuver,
             vanishing_point,
@@ -400,6 +391,63 @@ impl Pipeline {
             suggestion,
             timings: t,
         })
+    }
+}
+
+impl Pipeline {
+    /// Redoes the guidance of `a` (rotation, manoeuvre, lateral target,
+    /// suggestion) with `reference` as the reference edge: the temporal
+    /// filter's choice among the frame's own candidates.
+    pub fn guide_with_reference(&self, a: &mut FrameAnalysis, reference: ClassifiedLine) {
+        let p = &self.params;
+        let rotation = estimate_rotation(reference, &a.camera, p.yaw_tolerance_deg);
+        let fp = p.for_frame(a.width, a.height);
+        a.maneuver = Some(maneuver(&rotation, p.maneuver_sway_m));
+        let translation = translation_of(
+            p,
+            &rotation,
+            &a.lines,
+            &a.camera,
+            (a.width, a.height),
+            fp.border,
+        );
+        a.suggestion = suggest(Some(&rotation), Some(&translation));
+        a.translation = Some(translation);
+        a.rotation = Some(rotation);
+        a.reference_from_track = true;
+    }
+}
+
+/// The lateral target of the reference edge (SPEC section 4), with its
+/// clipped ends extended to corners where structure lines show them.
+fn translation_of(
+    p: &Params,
+    rotation: &Rotation,
+    lines: &[ClassifiedLine],
+    camera: &Camera,
+    (w, h): (u32, u32),
+    border: i32,
+) -> Translation {
+    let verticals: Vec<_> = lines
+        .iter()
+        .filter(|l| l.class.is_vertical())
+        .map(|l| *l.line())
+        .collect();
+    // An edge run stops a little short of the masked border (the blur's
+    // reach, the run's gap rule): an end this close to the border is where
+    // the edge leaves the frame, not a corner.
+    let margin = border as f64 + (0.02 * w as f64).max(3.0);
+    let visible = &rotation.reference.segment;
+    let edge = if p.refine_lines {
+        extend_to_corners(visible, &verticals, w as f64, h as f64, margin)
+    } else {
+        *visible
+    };
+    let t = estimate_translation(&edge, camera, p.offset_tolerance, p.camera.camera_height_m);
+    if p.refine_lines {
+        t.towards_open_end(open_end_side(visible, &edge, w as f64, h as f64, margin))
+    } else {
+        t
     }
 }
 

@@ -28,6 +28,11 @@ pub struct GuidanceLine {
     pub translation: Option<TranslationJson>,
     pub labels: Vec<LabelJson>,
     pub suggestion: Suggestion,
+    /// Present (true) when the reference edge was chosen to continue the
+    /// edge tracked over the previous video frames (not in SPEC's list:
+    /// an added field).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub reference_from_track: bool,
 }
 
 #[derive(Serialize, Debug, Clone, PartialEq)]
@@ -140,6 +145,7 @@ impl GuidanceLine {
                 .map(|l| LabelJson { bbox: l.bbox() })
                 .collect(),
             suggestion: a.suggestion,
+            reference_from_track: a.reference_from_track,
         }
     }
 }

@@ -201,15 +201,20 @@ pub fn analyse_video(
         ..RunOptions::default()
     };
     let mut out = Vec::new();
+    let mut tracker = crate::temporal::ReferenceTracker::new();
     run_frames(&mut source, pipeline, &opts, &StopFlag::new(false), |r| {
-        let a = r
+        let mut a = r
             .analysis
             .as_ref()
-            .map_err(|e| anyhow::anyhow!("{}: frame {}: {e}", path.display(), r.pos.index))?;
+            .map_err(|e| anyhow::anyhow!("{}: frame {}: {e}", path.display(), r.pos.index))?
+            .clone();
+        if pipeline.params().track_reference {
+            tracker.apply(pipeline, r.pos.pts_ms, &mut a);
+        }
         out.push(crate::report::GuidanceLine::new(
             r.pos.index,
             r.pos.pts_ms,
-            a,
+            &a,
         ));
         Ok(())
     })?;

@@ -22,6 +22,7 @@ use rovvision::report::GuidanceLine;
 use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions};
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
+use rovvision::temporal::ReferenceTracker;
 use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
@@ -241,6 +242,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     let mut last_progress = Instant::now();
     let mut stage_sum = [0.0f64; 7];
     let mut timeline_points = timeline::Timeline::new(2000);
+    let mut tracker = ReferenceTracker::new();
 
     let stats = run_frames(
         &mut source,
@@ -249,7 +251,13 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         &interrupt::STOP,
         |result| {
             let pos = result.pos;
+            let mut tracked;
             let analysis = match &result.analysis {
+                Ok(a) if params.track_reference => {
+                    tracked = a.clone();
+                    tracker.apply(&pipeline, pos.pts_ms, &mut tracked);
+                    &tracked
+                }
                 Ok(a) => a,
                 Err(e) => {
                     failed += 1;

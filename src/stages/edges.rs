@@ -92,7 +92,7 @@ pub fn edge_map(
 }
 
 /// Keeps the 8-connected edge chains whose bounding box spans at least
-/// `min_extent` px in x or in y. Departure from the thesis: a drifting
+/// `min_extent` px in x or in y, or is at least twice as long as wide. Departure from the thesis: a drifting
 /// particle leaves a closed ring a blur-width across, and a row of rings
 /// collects enough Hough votes to become a "line" in open water; the
 /// module's edges are chains many times longer.
@@ -110,7 +110,9 @@ pub fn drop_short_chains(edges: &Mat, min_extent: i32) -> Result<Mat> {
     for (i, k) in keep.iter_mut().enumerate().skip(1) {
         let w = *stats.at_2d::<i32>(i as i32, imgproc::CC_STAT_WIDTH)?;
         let h = *stats.at_2d::<i32>(i as i32, imgproc::CC_STAT_HEIGHT)?;
-        *k = w.max(h) >= min_extent;
+        // A short straight fragment (a weak edge broken up by noise) is
+        // elongated and kept; a ring or speck is about as tall as wide.
+        *k = w.max(h) >= min_extent || 2 * w.min(h) < w.max(h);
     }
     let mut out = Mat::new_rows_cols_with_default(
         edges.rows(),
@@ -252,7 +254,18 @@ mod tests {
         )
         .unwrap();
         let kept = drop_short_chains(&e, 20).unwrap();
-        // The 13-px rings are gone, the 40-px diagonal is whole.
+        // The 13-px rings are gone, the 40-px diagonal is whole, and so is
+        // a short level fragment.
+        imgproc::line(
+            &mut e,
+            core::Point::new(200, 180),
+            core::Point::new(210, 181),
+            Scalar::all(255.0),
+            1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
         for y in 0..80 {
             assert!(kept.at_row::<u8>(y).unwrap().iter().all(|v| *v == 0));
         }
