@@ -253,9 +253,7 @@ mod tests {
             0,
         )
         .unwrap();
-        let kept = drop_short_chains(&e, 20).unwrap();
-        // The 13-px rings are gone, the 40-px diagonal is whole, and so is
-        // a short level fragment.
+        // A short level fragment of a weak edge.
         imgproc::line(
             &mut e,
             core::Point::new(200, 180),
@@ -266,6 +264,9 @@ mod tests {
             0,
         )
         .unwrap();
+        let kept = drop_short_chains(&e, 20).unwrap();
+        // The 13-px rings are gone; the 40-px diagonal and the fragment
+        // are whole.
         for y in 0..80 {
             assert!(kept.at_row::<u8>(y).unwrap().iter().all(|v| *v == 0));
         }
