@@ -57,7 +57,8 @@ fn generated_set_meets_the_regression_gates() {
         get("turn_coverage")
     );
     assert!(
-        get("yaw_mae_deg") <= 1.5,
+        // Measured 0.30 deg when set.
+        get("yaw_mae_deg") <= 1.0,
         "yaw MAE {}\n{table}",
         get("yaw_mae_deg")
     );
@@ -72,7 +73,9 @@ fn generated_set_meets_the_regression_gates() {
         get("sway_accuracy")
     );
     assert!(
-        get("label_f1") >= 0.12,
+        // Measured 0.83 (P 0.98, R 0.72) when set; 0.12 before the plate
+        // boxes of departures 22-23.
+        get("label_f1") >= 0.7,
         "label F1 {}\n{table}",
         get("label_f1")
     );

@@ -6,7 +6,7 @@ use super::preprocess::Preprocessed;
 use crate::geometry::Point;
 use crate::params::{FrameParams, Params};
 use anyhow::Result;
-use opencv::core::{self, Mat, Scalar, Size, Vector};
+use opencv::core::{self, Mat, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -97,36 +97,57 @@ pub fn edge_map(
 /// collects enough Hough votes to become a "line" in open water; the
 /// module's edges are chains many times longer.
 pub fn drop_short_chains(edges: &Mat, min_extent: i32) -> Result<Mat> {
-    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
-    let n = imgproc::connected_components_with_stats(
+    // Contours rather than connected components: on a sparse edge map
+    // tracing the chains is several times cheaper than labelling the frame.
+    // Two levels: every chain's outer boundary at the top, including chains
+    // inside the hole of another (snow on a top plate whose outline closes),
+    // and the holes below, which are skipped.
+    let mut contours: Vector<Vector<core::Point>> = Vector::new();
+    let mut hierarchy: Vector<core::Vec4i> = Vector::new();
+    imgproc::find_contours_with_hierarchy(
         edges,
-        &mut labels,
-        &mut stats,
-        &mut centroids,
-        8,
-        core::CV_32S,
+        &mut contours,
+        &mut hierarchy,
+        imgproc::RETR_CCOMP,
+        imgproc::CHAIN_APPROX_SIMPLE,
+        core::Point::new(0, 0),
     )?;
-    let mut keep = vec![false; n.max(0) as usize];
-    for (i, k) in keep.iter_mut().enumerate().skip(1) {
-        let w = *stats.at_2d::<i32>(i as i32, imgproc::CC_STAT_WIDTH)?;
-        let h = *stats.at_2d::<i32>(i as i32, imgproc::CC_STAT_HEIGHT)?;
+    let mut out = edges.try_clone()?;
+    for (i, c) in contours.iter().enumerate() {
+        if hierarchy.get(i)?[3] >= 0 {
+            continue;
+        }
+        let r = imgproc::bounding_rect(&c)?;
+        let (w, h) = (r.width, r.height);
         // A short straight fragment (a weak edge broken up by noise) is
         // elongated and kept; a ring or speck is about as tall as wide.
-        *k = w.max(h) >= min_extent || 2 * w.min(h) < w.max(h);
-    }
-    let mut out = Mat::new_rows_cols_with_default(
-        edges.rows(),
-        edges.cols(),
-        core::CV_8UC1,
-        Scalar::all(0.0),
-    )?;
-    for y in 0..edges.rows() {
-        let lab = labels.at_row::<i32>(y)?;
-        let row = out.at_row_mut::<u8>(y)?;
-        for (o, l) in row.iter_mut().zip(lab) {
-            if *l > 0 && keep[*l as usize] {
-                *o = 255;
-            }
+        let keep = w.max(h) >= min_extent || 2 * w.min(h) < w.max(h);
+        if !keep {
+            // Filled: a ring's inside holds nothing of a longer chain,
+            // which would have joined the ring (and small chains inside it
+            // are erased with it, as they would be on their own).
+            imgproc::draw_contours(
+                &mut out,
+                &contours,
+                i as i32,
+                core::Scalar::all(0.0),
+                imgproc::FILLED,
+                imgproc::LINE_8,
+                &core::no_array(),
+                0,
+                core::Point::new(0, 0),
+            )?;
+            imgproc::draw_contours(
+                &mut out,
+                &contours,
+                i as i32,
+                core::Scalar::all(0.0),
+                1,
+                imgproc::LINE_8,
+                &core::no_array(),
+                0,
+                core::Point::new(0, 0),
+            )?;
         }
     }
     Ok(out)
@@ -150,7 +171,7 @@ impl EdgeMap {
 mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
-    use opencv::core::Rect;
+    use opencv::core::{Rect, Scalar};
 
     #[test]
     fn contrast_stretch_maps_percentiles_to_full_range() {

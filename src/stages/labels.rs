@@ -427,16 +427,37 @@ fn grow_plates(
     fp: &FrameParams,
 ) -> Result<(Vec<Rect>, Vec<Rect>)> {
     let (w, h) = (closed.cols(), closed.rows());
-    let mut plates = Vec::new();
+    let mut plates: Vec<Rect> = Vec::new();
     let mut loose = Vec::new();
+    if words.is_empty() {
+        return Ok((plates, loose));
+    }
+    // Opened with the closing's kernel: particles of marine snow, brighter
+    // than any plate, would take Otsu's bright class for themselves. Once
+    // for the frame: the words' windows overlap.
+    let kernel = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(fp.label_close, fp.label_close),
+    )?;
+    let mut opened = Mat::default();
+    imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
     for &word in words {
+        // A word inside a plate already found is that plate's.
+        if plates.iter().any(|p| {
+            p.x <= word.x
+                && p.y <= word.y
+                && p.x + p.width >= word.x + word.width
+                && p.y + p.height >= word.y + word.height
+        }) {
+            continue;
+        }
         let margin = word.width.max(word.height) / 2 + fp.label_close;
         let x0 = (word.x - margin).max(0);
         let y0 = (word.y - margin).max(0);
         let x1 = (word.x + word.width + margin).min(w);
         let y1 = (word.y + word.height + margin).min(h);
         let window = Rect::new(x0, y0, x1 - x0, y1 - y0);
-        let found = plates_in_window(closed, ink, window, word, params, fp)?;
+        let found = plates_in_window(&opened, ink, window, word, params)?;
         if found.is_empty() {
             loose.push(word);
         } else {
@@ -451,26 +472,14 @@ fn grow_plates(
 const PLATE_CONTRAST: f64 = 5.0;
 
 fn plates_in_window(
-    closed: &Mat,
+    opened: &Mat,
     ink: &Mat,
     window: Rect,
     word: Rect,
     params: &Params,
-    fp: &FrameParams,
 ) -> Result<Vec<Rect>> {
-    // Opened with the closing's kernel: particles of marine snow, brighter
-    // than any plate, would take Otsu's bright class for themselves.
-    let kernel = imgproc::get_structuring_element_def(
-        imgproc::MORPH_RECT,
-        Size::new(fp.label_close, fp.label_close),
-    )?;
-    let mut sub = Mat::default();
-    imgproc::morphology_ex_def(
-        &Mat::roi(closed, window)?,
-        &mut sub,
-        imgproc::MORPH_OPEN,
-        &kernel,
-    )?;
+    let closed = opened;
+    let sub = Mat::roi(opened, window)?.try_clone()?;
     let word_area = (word.width as f64) * (word.height as f64);
     let mut bright = Mat::default();
     let level = imgproc::threshold(

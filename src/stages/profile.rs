@@ -80,42 +80,44 @@ pub fn edge_profile(
             .map(|v| *v as f64)
     };
     let steps = length.floor() as usize;
-    let offsets = |a: f64, b: f64| {
+    // Mean of the samples at offsets a..=b along the normal from (px, py).
+    let band = |px: f64, py: f64, a: f64, b: f64| -> Option<f64> {
         let n = (b - a).ceil().max(1.0) as usize;
-        (0..=n).map(move |i| a + (b - a) * i as f64 / n as f64)
+        let (mut sum, mut count) = (0.0, 0usize);
+        for i in 0..=n {
+            let o = a + (b - a) * i as f64 / n as f64;
+            if let Some(v) = at(px + nx * o, py + ny * o) {
+                sum += v;
+                count += 1;
+            }
+        }
+        (count > 0).then(|| sum / count as f64)
     };
     let (mut sb, mut sc, mut sa) = (0.0, 0.0, 0.0);
-    let (mut nb, mut nc, mut na) = (0usize, 0usize, 0usize);
+    let mut nb = 0usize;
     for i in 0..=steps {
         let t = i as f64;
         let (px, py) = (segment.start.x + ux * t, segment.start.y + uy * t);
         // Only positions where all three bands are inside the frame count,
         // so the means compare like with like.
-        let below: Vec<f64> = offsets(near, far)
-            .filter_map(|o| at(px - nx * o, py - ny * o))
-            .collect();
-        let above: Vec<f64> = offsets(near, far)
-            .filter_map(|o| at(px + nx * o, py + ny * o))
-            .collect();
-        let centre: Vec<f64> = offsets(-core, core)
-            .filter_map(|o| at(px + nx * o, py + ny * o))
-            .collect();
-        if below.is_empty() || above.is_empty() || centre.is_empty() {
+        let (Some(below), Some(above), Some(centre)) = (
+            band(px, py, -far, -near),
+            band(px, py, near, far),
+            band(px, py, -core, core),
+        ) else {
             continue;
-        }
-        sb += below.iter().sum::<f64>() / below.len() as f64;
-        sa += above.iter().sum::<f64>() / above.len() as f64;
-        sc += centre.iter().sum::<f64>() / centre.len() as f64;
+        };
+        sb += below;
+        sa += above;
+        sc += centre;
         nb += 1;
-        na += 1;
-        nc += 1;
     }
     if nb == 0 {
         return Ok(profile);
     }
     profile.below = sb / nb as f64;
-    profile.above = sa / na as f64;
-    profile.centre = sc / nc as f64;
+    profile.above = sa / nb as f64;
+    profile.centre = sc / nb as f64;
     profile.samples = nb;
     Ok(profile)
 }
