@@ -390,11 +390,7 @@ fn absorb_loose(plates: Vec<LabelBox>, loose: Vec<LabelBox>, ink: &Mat) -> Resul
     for r in free {
         let mut r = r;
         while let Some(i) = joined.iter().position(|j| touching(*j, r)) {
-            let j = joined.swap_remove(i);
-            let (x0, y0) = (j.x.min(r.x), j.y.min(r.y));
-            let x1 = (j.x + j.width).max(r.x + r.width);
-            let y1 = (j.y + j.height).max(r.y + r.height);
-            r = Rect::new(x0, y0, x1 - x0, y1 - y0);
+            r = union(joined.swap_remove(i), r);
         }
         joined.push(r);
     }
@@ -602,61 +598,46 @@ fn letters_in(ink: &Mat, r: Rect) -> Result<usize> {
 
 /// Unions boxes that overlap by more than half of the smaller one: the
 /// same plate found from two of its words.
-pub fn merge_overlapping(mut rects: Vec<Rect>) -> Vec<Rect> {
-    loop {
-        let mut merged = false;
-        'outer: for i in 0..rects.len() {
-            for j in i + 1..rects.len() {
-                let (a, b) = (rects[i], rects[j]);
-                let ix = (a.x + a.width).min(b.x + b.width) - a.x.max(b.x);
-                let iy = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
-                let smaller = (a.width * a.height).min(b.width * b.height);
-                if ix > 0 && iy > 0 && 2 * ix * iy > smaller {
-                    let (x0, y0) = (a.x.min(b.x), a.y.min(b.y));
-                    let x1 = (a.x + a.width).max(b.x + b.width);
-                    let y1 = (a.y + a.height).max(b.y + b.height);
-                    rects[i] = Rect::new(x0, y0, x1 - x0, y1 - y0);
-                    rects.swap_remove(j);
-                    merged = true;
-                    break 'outer;
-                }
-            }
-        }
-        if !merged {
-            return rects;
-        }
-    }
+pub fn merge_overlapping(rects: Vec<Rect>) -> Vec<Rect> {
+    merge_while(rects, |a, b| {
+        let ix = (a.x + a.width).min(b.x + b.width) - a.x.max(b.x);
+        let iy = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
+        let smaller = (a.width * a.height).min(b.width * b.height);
+        ix > 0 && iy > 0 && 2 * ix * iy > smaller
+    })
 }
 
 /// Joins blobs that are words of one text line: they overlap vertically by
 /// at least half the smaller height and the gap between them is at most
 /// 2.5 times the taller height (blobs are about the x-height, a space
 /// between words often more). The 47 px blur joins letters, not words.
-pub fn merge_words(mut rects: Vec<Rect>) -> Vec<Rect> {
-    let joinable = |a: &Rect, b: &Rect| {
+pub fn merge_words(rects: Vec<Rect>) -> Vec<Rect> {
+    merge_while(rects, |a, b| {
         let overlap = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
         let gap = (a.x.max(b.x) - (a.x + a.width).min(b.x + b.width)).max(0);
         overlap * 2 >= a.height.min(b.height) && 2 * gap <= 5 * a.height.max(b.height)
-    };
+    })
+}
+
+/// The smallest box holding both.
+fn union(a: Rect, b: Rect) -> Rect {
+    let (x0, y0) = (a.x.min(b.x), a.y.min(b.y));
+    let x1 = (a.x + a.width).max(b.x + b.width);
+    let y1 = (a.y + a.height).max(b.y + b.height);
+    Rect::new(x0, y0, x1 - x0, y1 - y0)
+}
+
+/// Replaces joinable pairs by their union until no pair is joinable.
+fn merge_while(mut rects: Vec<Rect>, joinable: impl Fn(&Rect, &Rect) -> bool) -> Vec<Rect> {
     loop {
-        let mut merged = false;
-        'outer: for i in 0..rects.len() {
-            for j in i + 1..rects.len() {
-                if joinable(&rects[i], &rects[j]) {
-                    let (a, b) = (rects[i], rects[j]);
-                    let (x0, y0) = (a.x.min(b.x), a.y.min(b.y));
-                    let x1 = (a.x + a.width).max(b.x + b.width);
-                    let y1 = (a.y + a.height).max(b.y + b.height);
-                    rects[i] = Rect::new(x0, y0, x1 - x0, y1 - y0);
-                    rects.swap_remove(j);
-                    merged = true;
-                    break 'outer;
-                }
-            }
-        }
-        if !merged {
+        let pair = (0..rects.len())
+            .flat_map(|i| (i + 1..rects.len()).map(move |j| (i, j)))
+            .find(|&(i, j)| joinable(&rects[i], &rects[j]));
+        let Some((i, j)) = pair else {
             return rects;
-        }
+        };
+        rects[i] = union(rects[i], rects[j]);
+        rects.swap_remove(j);
     }
 }
 
