@@ -32,6 +32,8 @@ fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
             .unwrap();
     let pipeline = Pipeline::new(Params::default());
     let (mut posts, mut posts_hit, mut guided) = (0, 0, 0);
+    // The pool holds no text plates: every label box is a false one.
+    let mut labelled = 0;
     for entry in &ann {
         let name = entry["image"].as_str().unwrap();
         let img = load(&dir.join(name));
@@ -43,6 +45,9 @@ fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
         common::assert_guidance_shape(&v);
         if a.rotation.is_some() {
             guided += 1;
+        }
+        if !a.labels.is_empty() {
+            labelled += 1;
         }
         for obj in entry["objects"].as_array().unwrap() {
             if obj["name"] != "qual_gate" {
@@ -71,9 +76,14 @@ fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
     }
     let hit_rate = posts_hit as f64 / posts as f64;
     let guided_rate = guided as f64 / ann.len() as f64;
-    eprintln!("transdec-dev: {} frames, gate posts with a near-vertical line: {posts_hit}/{posts} ({:.1}%), frames with a reference edge: {guided} ({:.1}%)", ann.len(), 100.0 * hit_rate, 100.0 * guided_rate);
+    let labelled_rate = labelled as f64 / ann.len() as f64;
+    eprintln!("transdec-dev: {} frames, gate posts with a near-vertical line: {posts_hit}/{posts} ({:.1}%), frames with a reference edge: {guided} ({:.1}%), frames with a (false) label box: {labelled} ({:.1}%)", ann.len(), 100.0 * hit_rate, 100.0 * guided_rate, 100.0 * labelled_rate);
     assert!(posts > 50);
     assert!(hit_rate >= 0.5, "post hit rate {hit_rate}");
+    // Measured 12.0% when set: 28 frames, mostly white bin covers and
+    // target boards (15.8% for the previous round's text boxes, 21.4%
+    // before plates had to be level rectangles).
+    assert!(labelled_rate <= 0.15, "false label rate {labelled_rate}");
 }
 
 #[test]

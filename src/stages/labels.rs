@@ -559,6 +559,9 @@ fn plates_in_window(
         if letters_in(ink, plate)? < MIN_PLATE_LETTERS {
             continue;
         }
+        if !plate_shape(&component)?.is_plate(params.label_min_aspect) {
+            continue;
+        }
         found.push(plate);
     }
     Ok(found)
@@ -567,6 +570,82 @@ fn plates_in_window(
 /// Ink and noise levels of the plate-only reading, relative to the
 /// thesis reading's.
 const PLATE_INK_SENSITIVITY: f64 = 0.5;
+
+/// A plate's outline fills at least this much of its smallest enclosing
+/// (turned) rectangle: plates are rectangles, seen in perspective (0.61 to
+/// 0.99 on rendered plates, turned plates in dim light lowest); sunlit
+/// patches on a pool floor are ragged (0.38 to 0.63 on TRANSDEC frames, 3
+/// of 23 above 0.7).
+const MIN_RECTANGULARITY: f64 = 0.6;
+
+/// A plate's long side lies within this of the image horizontal: text on
+/// the top surface turns with the vehicle's heading (up to 35 deg) and
+/// perspective; upright bars (gate posts, pipes) are not plates.
+const MAX_PLATE_TILT_DEG: f64 = 50.0;
+
+/// The outline of a bright component, by its smallest enclosing turned
+/// rectangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PlateShape {
+    /// Area inside the largest outline over the rectangle's area (holes,
+    /// such as unfilled text, count as inside).
+    fill: f64,
+    /// Long side over short side.
+    elongation: f64,
+    /// Angle of the long side from the image horizontal, 0 to 90 degrees.
+    tilt_deg: f64,
+}
+
+impl PlateShape {
+    fn is_plate(&self, min_aspect: f64) -> bool {
+        self.fill >= MIN_RECTANGULARITY
+            && self.elongation >= min_aspect
+            && self.tilt_deg <= MAX_PLATE_TILT_DEG
+    }
+}
+
+fn plate_shape(mask: &Mat) -> Result<PlateShape> {
+    let mut contours: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours_def(
+        mask,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_SIMPLE,
+    )?;
+    let mut best: Option<(f64, core::RotatedRect)> = None;
+    for c in contours.iter() {
+        let area = imgproc::contour_area_def(&c)?;
+        if best.map_or(true, |(a, _)| area > a) {
+            best = Some((area, imgproc::min_area_rect(&c)?));
+        }
+    }
+    let Some((area, rect)) = best else {
+        return Ok(PlateShape {
+            fill: 0.0,
+            elongation: 0.0,
+            tilt_deg: 90.0,
+        });
+    };
+    let (w, h) = (rect.size.width as f64, rect.size.height as f64);
+    let box_area = w * h;
+    // OpenCV gives the angle of the `width` side; the long side is that or
+    // the one at right angles to it.
+    let side = if w >= h {
+        rect.angle as f64
+    } else {
+        rect.angle as f64 + 90.0
+    };
+    let tilt = side.rem_euclid(180.0);
+    Ok(PlateShape {
+        fill: if box_area > 0.0 { area / box_area } else { 0.0 },
+        elongation: if w.min(h) > 0.0 {
+            w.max(h) / w.min(h)
+        } else {
+            0.0
+        },
+        tilt_deg: tilt.min(180.0 - tilt),
+    })
+}
 
 /// A text box without a plate holds at least this many separate strokes.
 const MIN_LETTERS: usize = 4;
@@ -724,6 +803,65 @@ mod tests {
             m,
             vec![Rect::new(100, 100, 190, 44), Rect::new(100, 300, 80, 40)]
         );
+    }
+
+    #[test]
+    fn turned_plates_are_level_rectangles_patches_and_posts_are_not() {
+        let mut plate =
+            Mat::new_rows_cols_with_default(200, 200, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        let corners = Vector::<Point>::from_iter([
+            Point::new(40, 60),
+            Point::new(150, 20),
+            Point::new(170, 70),
+            Point::new(60, 110),
+        ]);
+        imgproc::fill_convex_poly_def(&mut plate, &corners, Scalar::all(255.0)).unwrap();
+        let shape = plate_shape(&plate).unwrap();
+        assert!(shape.fill > 0.9 && shape.is_plate(1.2), "{shape:?}");
+        // Its long side rises about 20 deg.
+        assert!((shape.tilt_deg - 20.0).abs() < 3.0, "{shape:?}");
+        // An L of two bars and a star of thin rays: light patches, not plates.
+        let mut ell =
+            Mat::new_rows_cols_with_default(200, 200, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for r in [Rect::new(20, 20, 30, 150), Rect::new(20, 140, 150, 30)] {
+            imgproc::rectangle(&mut ell, r, Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
+        }
+        assert!(!plate_shape(&ell).unwrap().is_plate(1.2));
+        let mut star =
+            Mat::new_rows_cols_with_default(200, 200, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for a in 0..6 {
+            let t = a as f64 * std::f64::consts::PI / 3.0;
+            let tip = Point::new(100 + (80.0 * t.cos()) as i32, 100 + (80.0 * t.sin()) as i32);
+            imgproc::line(
+                &mut star,
+                Point::new(100, 100),
+                tip,
+                Scalar::all(255.0),
+                9,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        assert!(!plate_shape(&star).unwrap().is_plate(1.2));
+        // An upright bar (a gate post) is a rectangle, but not a plate.
+        let mut post =
+            Mat::new_rows_cols_with_default(200, 200, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        imgproc::rectangle(
+            &mut post,
+            Rect::new(90, 10, 25, 170),
+            Scalar::all(255.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let upright = plate_shape(&post).unwrap();
+        assert!(
+            upright.fill > 0.95 && upright.tilt_deg > 80.0,
+            "{upright:?}"
+        );
+        assert!(!upright.is_plate(1.2));
     }
 
     #[test]
