@@ -329,7 +329,7 @@ impl Pipeline {
                 .filter(|l| {
                     !l.class.is_horizontal()
                         || !edge_profile(&pre.gray, &l.segment, 1.5 * k, 6.0 * k, 15.0 * k)
-                            .map_or(false, |pr| pr.is_ridge())
+                            .map_or(false, |pr| !pr.is_surface_edge())
                 })
                 .copied()
                 .collect()

@@ -25,9 +25,18 @@ pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
     Ok(out)
 }
 
+/// A grey range narrower than this is stretched as if it were this wide
+/// (gain at most about 4x): a flat frame stays flat rather than having its
+/// noise amplified. Tried narrower (more gain): 8x finds the beams of a dark
+/// scene 4-6 grey levels above the water (fresh set 9191's corner orbit,
+/// turn accuracy 37.5% -> 75%) but makes lines of seabed texture in small
+/// noisy frames (CI gate set, 640x360: open-water false structure 0% ->
+/// 42%); 6.4x (40 levels) kept that at 0% but doubled the gate set's yaw
+/// error.
+pub const MIN_STRETCH_RANGE: f64 = 64.0;
+
 /// The 1st percentile and the gain that maps the 1st..97th percentile
-/// range to 0..255 (at most 4x: a flat frame stays flat rather than
-/// having its noise amplified).
+/// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
     let mut hist = [0u64; 256];
     for y in 0..grey.rows() {
@@ -48,7 +57,7 @@ pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
         255.0
     };
     let (lo, hi) = (percentile(0.01), percentile(0.97));
-    Ok((lo, 255.0 / (hi - lo).max(64.0)))
+    Ok((lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE)))
 }
 
 pub fn edge_map(
@@ -189,7 +198,8 @@ mod tests {
         let out = stretch_contrast(&img).unwrap();
         assert_eq!(*out.at_2d::<u8>(10, 10).unwrap(), 255);
         assert_eq!(*out.at_2d::<u8>(10, 90).unwrap(), 0);
-        // Nearly flat: the step of 8 levels is at most quadrupled, not made 255.
+        // Nearly flat: the step of 8 levels is at most multiplied by the
+        // gain limit (4x), not made 255.
         let mut flat =
             Mat::new_rows_cols_with_default(100, 100, core::CV_8UC1, Scalar::all(100.0)).unwrap();
         imgproc::rectangle(
@@ -204,7 +214,7 @@ mod tests {
         let out = stretch_contrast(&flat).unwrap();
         let step =
             *out.at_2d::<u8>(10, 10).unwrap() as i32 - *out.at_2d::<u8>(10, 90).unwrap() as i32;
-        assert!((8..=34).contains(&step), "{step}");
+        assert!((30..=34).contains(&step), "{step}");
     }
 
     #[test]

@@ -40,7 +40,18 @@ impl EdgeProfile {
     pub fn is_ridge(&self) -> bool {
         self.samples > 0 && self.ridge() > self.step()
     }
+
+    /// The border of two surfaces: not a ridge, and the sides differ by at
+    /// least [`MIN_STEP`] grey levels.
+    pub fn is_surface_edge(&self) -> bool {
+        self.samples > 0 && !self.is_ridge() && self.step() >= MIN_STEP
+    }
 }
+
+/// Least brightness step, grey levels, between the two sides of a surface
+/// edge: the module's reference edges measured 3.9 to 100 on the rendered
+/// sets, lines along faint seabed grooves 0.4 to 1.0.
+pub const MIN_STEP: f64 = 2.5;
 
 /// Samples the grey image along `segment` every `spacing` px: a band within
 /// `core` px of the line and two bands `near..far` px away on either side.
