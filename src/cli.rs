@@ -382,10 +382,10 @@ pub struct AnalysisArgs {
     /// Edges from V-S only, as the thesis (default: also from the grey image, for colour-cast water).
     #[arg(long, help_heading = "Lines")]
     pub no_grey_edges: bool,
-    /// Edge chains spanning fewer px than this (at 720 px frame height) in x and y are dropped: rings of marine snow, speckle. 0 = keep all.
+    /// Edge chains spanning fewer px than this (at 720 px frame height) in x and y, and about as tall as wide, are dropped: rings of marine snow, speckle (short straight fragments of weak edges stay). 0 = keep all.
     #[arg(long, default_value_t = 15.0, allow_negative_numbers = true, value_parser = non_negative, help_heading = "Lines")]
     pub edge_min_extent_px: f64,
-    /// Let thin ridge or groove lines (same surface on both sides: cables, cracks) be the reference edge, as the thesis does.
+    /// Let thin ridge or groove lines (same surface on both sides: cables, cracks) and lines with under 2.5 grey levels between their sides be the reference edge, as the thesis does.
     #[arg(long, help_heading = "Lines")]
     pub allow_ridges: bool,
     /// Video: judge every frame alone, as the thesis (default: a frame whose reference edge jumps away from the edge tracked over the last frames takes its own candidate that continues the track).
