@@ -108,6 +108,63 @@ mod tests {
         assert!((t.predict(900.0).unwrap() - 20.0).abs() < 1e-9);
     }
 
+    /// A rendered frame at `psi` through the pipeline.
+    fn analysed(psi: f64) -> (Pipeline, FrameAnalysis) {
+        let spec = crate::scene::SceneSpec {
+            width: 640,
+            height: 360,
+            psi_deg: psi,
+            seed: 3,
+            ..crate::scene::SceneSpec::default()
+        };
+        let (img, _) = crate::scene::render(&spec).unwrap();
+        let pipeline = Pipeline::new(crate::params::Params::default());
+        let a = pipeline.analyze(&img).unwrap();
+        (pipeline, a)
+    }
+
+    #[test]
+    fn a_jump_away_from_the_track_takes_the_candidate_that_continues_it() {
+        let (pipeline, a) = analysed(6.0);
+        let true_psi = a.rotation.unwrap().psi_deg;
+        assert!((true_psi - 6.0).abs() < 1.0, "{true_psi}");
+        // A frame whose single-frame rule picked a wrong line: the same
+        // analysis with its reference rotated by 20 deg.
+        let mut wrong = a.clone();
+        let mut r = wrong.rotation.unwrap();
+        r.psi_deg += 20.0;
+        wrong.rotation = Some(r);
+        let mut t = tracker(&[(0.0, true_psi), (100.0, true_psi)]);
+        assert!(t.apply(&pipeline, 200.0, &mut wrong));
+        assert!(wrong.reference_from_track);
+        let fixed = wrong.rotation.unwrap().psi_deg;
+        assert!((fixed - true_psi).abs() < 1e-9, "{fixed} vs {true_psi}");
+        assert_eq!(wrong.suggestion, a.suggestion);
+        assert_eq!(t.switched, 1);
+
+        // About a right angle away is another side: left as it is.
+        let mut other = a.clone();
+        let mut r = other.rotation.unwrap();
+        r.psi_deg -= 88.0;
+        other.rotation = Some(r);
+        let mut t = tracker(&[(0.0, true_psi), (100.0, true_psi)]);
+        assert!(!t.apply(&pipeline, 200.0, &mut other));
+        assert!(!other.reference_from_track);
+        assert!((other.rotation.unwrap().psi_deg - (true_psi - 88.0)).abs() < 1e-9);
+
+        // No candidate near the track: the frame keeps its own estimate,
+        // and two such frames make the new track.
+        let mut lone = a.clone();
+        lone.candidates.clear();
+        let mut r = lone.rotation.unwrap();
+        r.psi_deg += 20.0;
+        lone.rotation = Some(r);
+        let mut t = tracker(&[(0.0, true_psi), (100.0, true_psi)]);
+        assert!(!t.apply(&pipeline, 200.0, &mut lone.clone()));
+        assert!(!t.apply(&pipeline, 300.0, &mut lone.clone()));
+        assert!((t.predict(400.0).unwrap() - (true_psi + 20.0)).abs() < 1e-9);
+    }
+
     #[test]
     fn no_prediction_from_a_jump_a_stale_track_or_one_point() {
         assert!(tracker(&[(0.0, 10.0), (100.0, 30.0)])
