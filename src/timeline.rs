@@ -195,19 +195,7 @@ pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
             if p.yaw_correction_deg.is_some() {
                 continue;
             }
-            imgproc::rectangle(
-                &mut img,
-                Rect::new(
-                    a.max(r.x),
-                    r.y,
-                    (b - a).min(r.x + r.width - a.max(r.x)).max(1),
-                    r.height,
-                ),
-                grey,
-                imgproc::FILLED,
-                imgproc::LINE_8,
-                0,
-            )?;
+            fill_span(&mut img, r, (a, b), grey)?;
         }
         imgproc::rectangle(&mut img, r, black, 1, imgproc::LINE_8, 0)?;
         text(&mut img, name, Point::new(r.x + 6, r.y + 18), 0.5, black)?;
@@ -304,19 +292,7 @@ pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
     // Suggestion panel: one coloured strip per frame, and a legend.
     let r = Rect::new(LEFT, panel_top(2) + 30, W - LEFT - RIGHT, PANEL_H - 70);
     for (p, &(a, b)) in points.iter().zip(&spans) {
-        imgproc::rectangle(
-            &mut img,
-            Rect::new(
-                a.max(r.x),
-                r.y,
-                (b - a).min(r.x + r.width - a.max(r.x)).max(1),
-                r.height,
-            ),
-            suggestion_colour(p.suggestion),
-            imgproc::FILLED,
-            imgproc::LINE_8,
-            0,
-        )?;
+        fill_span(&mut img, r, (a, b), suggestion_colour(p.suggestion))?;
     }
     let mut lx = LEFT + 120;
     for s in Suggestion::ALL {
@@ -435,6 +411,21 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} .strip{{display:f
     }
     page += "</div>\n</body></html>\n";
     page
+}
+
+/// Fills the columns `a..b` of the panel area `r` (at least one pixel).
+fn fill_span(img: &mut Mat, r: Rect, (a, b): (i32, i32), colour: Scalar) -> Result<()> {
+    let x = a.max(r.x);
+    let width = (b - a).min(r.x + r.width - x).max(1);
+    imgproc::rectangle(
+        img,
+        Rect::new(x, r.y, width, r.height),
+        colour,
+        imgproc::FILLED,
+        imgproc::LINE_8,
+        0,
+    )?;
+    Ok(())
 }
 
 #[cfg(test)]

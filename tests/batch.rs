@@ -95,29 +95,22 @@ fn corrupt_file_in_the_middle_fails_alone_and_rerun_skips_the_done() {
     // The output inside the searched directory is not searched, even
     // with annotated videos in it.
     let inner = root.join("results");
-    let o = Command::new(bin())
-        .args([
-            "batch",
-            root.to_str().unwrap(),
-            "--out",
-            inner.to_str().unwrap(),
-        ])
-        .args(quick)
-        .arg("--video-out")
-        .output()
-        .unwrap();
+    let batch_into_inner = || {
+        Command::new(bin())
+            .args([
+                "batch",
+                root.to_str().unwrap(),
+                "--out",
+                inner.to_str().unwrap(),
+            ])
+            .args(quick)
+            .arg("--video-out")
+            .output()
+            .unwrap()
+    };
+    let o = batch_into_inner();
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let o = Command::new(bin())
-        .args([
-            "batch",
-            root.to_str().unwrap(),
-            "--out",
-            inner.to_str().unwrap(),
-        ])
-        .args(quick)
-        .arg("--video-out")
-        .output()
-        .unwrap();
+    let o = batch_into_inner();
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(
         statuses(&batch_json(&inner, "batch.json")).len(),

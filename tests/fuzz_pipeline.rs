@@ -16,6 +16,8 @@
 //! A failing case is shrunk and printed, and its seed saved under
 //! proptest-regressions/ so that later runs try it first.
 
+mod common;
+
 use opencv::core::{self, Mat, Point, Scalar};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -204,32 +206,7 @@ fn render(img: &Image) -> Mat {
             m
         }
         Content::Module { a, b, label } => {
-            let mut m = Mat::new_rows_cols_with_default(
-                h,
-                w,
-                core::CV_8UC3,
-                Scalar::new(120.0, 90.0, 20.0, 0.0),
-            )
-            .unwrap();
-            let pts: core::Vector<Point> = [
-                Point::new(a.0, a.1),
-                Point::new(b.0, b.1),
-                Point::new(b.0, h + 50),
-                Point::new(a.0, h + 50),
-            ]
-            .into_iter()
-            .collect();
-            let mut polys: core::Vector<core::Vector<Point>> = core::Vector::new();
-            polys.push(pts);
-            imgproc::fill_poly(
-                &mut m,
-                &polys,
-                Scalar::new(150.0, 170.0, 180.0, 0.0),
-                imgproc::LINE_AA,
-                0,
-                Point::new(0, 0),
-            )
-            .unwrap();
+            let mut m = common::face_below_edge(w, h, *a, *b);
             let (x, y, size) = *label;
             let text_w = (size * 60.0) as i32;
             let text_h = (size * 14.0) as i32;

@@ -474,7 +474,7 @@ fn plates_in_window(
     word: Rect,
     params: &Params,
 ) -> Result<Vec<Rect>> {
-    let closed = opened;
+    let (frame_w, frame_h) = (opened.cols(), opened.rows());
     let sub = Mat::roi(opened, window)?.try_clone()?;
     let word_area = (word.width as f64) * (word.height as f64);
     let mut bright = Mat::default();
@@ -511,14 +511,14 @@ fn plates_in_window(
         // light surface, not a plate. At the frame's edge the frame cuts
         // the plate, which is still one.
         let inside_x = (r.x > 0 || window.x == 0)
-            && (r.x + r.width < window.width || window.x + window.width == closed.cols());
+            && (r.x + r.width < window.width || window.x + window.width == frame_w);
         let inside_y = (r.y > 0 || window.y == 0)
-            && (r.y + r.height < window.height || window.y + window.height == closed.rows());
+            && (r.y + r.height < window.height || window.y + window.height == frame_h);
         let frame_sides = [
             window.x + r.x == 0,
             window.y + r.y == 0,
-            window.x + r.x + r.width == closed.cols(),
-            window.y + r.y + r.height == closed.rows(),
+            window.x + r.x + r.width == frame_w,
+            window.y + r.y + r.height == frame_h,
         ]
         .iter()
         .filter(|t| **t)
