@@ -388,6 +388,9 @@ pub struct AnalysisArgs {
     /// Let thin ridge or groove lines (same surface on both sides: cables, cracks) and lines with under 2.5 grey levels between their sides be the reference edge, as the thesis does.
     #[arg(long, help_heading = "Lines")]
     pub allow_ridges: bool,
+    /// Erase long thin yellow or white blobs (beams, pipes: at least a quarter of the frame width long, 8:1) with the labels, as the thesis's mask does (default: they stay, their edges are structure lines).
+    #[arg(long, help_heading = "Lines")]
+    pub mask_beams: bool,
     /// Video: judge every frame alone, as the thesis (default: a frame whose reference edge jumps away from the edge tracked over the last frames takes its own candidate that continues the track).
     #[arg(long, help_heading = "Guidance")]
     pub independent_frames: bool,
@@ -467,6 +470,7 @@ impl AnalysisArgs {
             grey_edges: !self.no_grey_edges,
             edge_min_extent_px: self.edge_min_extent_px,
             reject_ridges: !self.allow_ridges,
+            unmask_structure: !self.mask_beams,
             track_reference: !self.independent_frames,
             hough_rho_px: self.hough_rho_px,
             hough_theta_deg: self.hough_theta_deg,

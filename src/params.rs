@@ -54,6 +54,9 @@ pub struct Params {
     /// A line whose centre stands out from both its sides more than the
     /// sides differ (a cable, a crack) cannot be the reference edge.
     pub reject_ridges: bool,
+    /// Long thin coloured or white blobs (beams, pipes) stay visible to the
+    /// line stages; the thesis's mask erases them with the labels.
+    pub unmask_structure: bool,
     /// Video: track the reference edge across frames (see `temporal`).
     pub track_reference: bool,
     pub hough_rho_px: f64,
@@ -129,6 +132,7 @@ impl Default for Params {
             grey_edges: true,
             edge_min_extent_px: 15.0,
             reject_ridges: true,
+            unmask_structure: true,
             track_reference: true,
             hough_rho_px: 1.0,
             hough_theta_deg: 1.0,
@@ -244,6 +248,7 @@ impl Params {
         self.grey_edges = false;
         self.edge_min_extent_px = 0.0;
         self.reject_ridges = false;
+        self.unmask_structure = false;
         self.track_reference = false;
         self.label_noise_floor = 0.0;
         self

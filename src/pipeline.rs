@@ -164,18 +164,30 @@ impl Pipeline {
         let full = (bgr.cols() as u32, bgr.rows() as u32);
         let lines_size = scaled_size(full, p.analysis_height);
         let label_size = scaled_size(full, p.label_height.unwrap_or(p.analysis_height));
-        let same = label_size == lines_size;
+        // Labels at their own height are found first: no line inside a
+        // label plate may be the reference edge.
+        let own_labels = if label_size == lines_size {
+            None
+        } else {
+            let clock = Instant::now();
+            let labels = self.labels_at(bgr, full, label_size)?;
+            Some((labels, clock.elapsed().as_secs_f64()))
+        };
         let mut a = if lines_size == full {
-            self.analyze_native(bgr, started, same)?
+            let given = own_labels.as_ref().map(|(l, _)| l.clone());
+            self.analyze_native(bgr, started, given)?
         } else {
             let small = resize_area(bgr, lines_size)?;
-            self.analyze_native(&small, started, same)?
+            let to_small = PixelScale::between(full, lines_size);
+            let given = own_labels
+                .as_ref()
+                .map(|(l, _)| l.iter().map(|b| b.rescaled(to_small, lines_size)).collect());
+            self.analyze_native(&small, started, given)?
                 .rescaled(PixelScale::between(lines_size, full), p)
         };
-        if !same {
-            let clock = Instant::now();
-            a.labels = self.labels_at(bgr, full, label_size)?;
-            a.timings.labels += clock.elapsed().as_secs_f64();
+        if let Some((labels, seconds)) = own_labels {
+            a.labels = labels;
+            a.timings.labels += seconds;
         }
         Ok(a)
     }
@@ -202,12 +214,14 @@ impl Pipeline {
     }
 
     /// The stages at the image's own resolution; `started` is when the
-    /// frame's work began (conversions count as preprocessing).
+    /// frame's work began (conversions count as preprocessing). `labels`:
+    /// the label boxes in this image's pixels when already found at
+    /// another height, else they are found here.
     fn analyze_native(
         &self,
         bgr: &Mat,
         started: Instant,
-        with_labels: bool,
+        labels: Option<Vec<LabelBox>>,
     ) -> Result<FrameAnalysis> {
         let p = &self.params;
         let mut t = StageTimings::default();
@@ -319,23 +333,33 @@ impl Pipeline {
             .collect();
 
         lap(&mut t.merge_refine_classify);
+        let labels = match labels {
+            Some(given) => given,
+            None => detect_labels(&pre, &label_mask, p, &fp)?,
+        };
+        lap(&mut t.labels);
         // Departure: a reference edge bounds the top surface, so it is a
         // step in brightness; a thin line with the same surface on both
         // sides (a cable or pipe on the seabed, a crack, a seam) is not.
-        let surface_edges: Vec<ClassifiedLine> = if p.reject_ridges {
-            let k = fp.scale;
-            lines
-                .iter()
-                .filter(|l| {
-                    !l.class.is_horizontal()
-                        || !edge_profile(&pre.gray, &l.segment, 1.5 * k, 6.0 * k, 15.0 * k)
-                            .map_or(false, |pr| !pr.is_surface_edge())
-                })
-                .copied()
-                .collect()
-        } else {
-            lines.clone()
-        };
+        // Nor is a line that lies within a label plate (its text, its
+        // rim): the thesis's mask meant to erase plates, but a plate
+        // whose colour falls short of the mask's threshold stays.
+        let k = fp.scale;
+        let surface_edges: Vec<ClassifiedLine> = lines
+            .iter()
+            .filter(|l| {
+                if !l.class.is_horizontal() {
+                    return true;
+                }
+                let ridge = p.reject_ridges
+                    && edge_profile(&pre.gray, &l.segment, 1.5 * k, 6.0 * k, 15.0 * k)
+                        .map_or(false, |pr| !pr.is_surface_edge());
+                let on_label =
+                    !p.thesis_method && labels.iter().any(|b| within_box(&l.segment, b, 3.0 * k));
+                !ridge && !on_label
+            })
+            .copied()
+            .collect();
         let min_length = p.refine_lines.then_some(p.reference_min_length * w as f64);
         let candidates: Vec<ClassifiedLine> = surface_edges
             .iter()
@@ -367,12 +391,6 @@ impl Pipeline {
             .map(|r| translation_of(p, r, &lines, &camera, (w, h), fp.border));
 
         lap(&mut t.guidance);
-        let labels = if with_labels {
-            detect_labels(&pre, &label_mask, p, &fp)?
-        } else {
-            Vec::new()
-        };
-        lap(&mut t.labels);
         let suggestion = suggest(rotation.as_ref(), translation.as_ref());
 
         Ok(FrameAnalysis {
@@ -451,6 +469,17 @@ fn translation_of(
     }
 }
 
+/// Both ends of `segment` inside `b` grown by `margin` px.
+fn within_box(segment: &Segment, b: &LabelBox, margin: f64) -> bool {
+    let inside = |q: Point| {
+        q.x >= b.x as f64 - margin
+            && q.x <= (b.x + b.w) as f64 + margin
+            && q.y >= b.y as f64 - margin
+            && q.y <= (b.y + b.h) as f64 + margin
+    };
+    inside(segment.start) && inside(segment.end)
+}
+
 /// `full` scaled to `target` rows, keeping the aspect ratio; unchanged
 /// when `target` is 0 or the frame is at most a quarter taller (960x540
 /// against 480 rows): so little work is saved there that the resampling
@@ -495,4 +524,73 @@ fn resize_area(bgr: &Mat, size: (u32, u32)) -> Result<Mat> {
     )?;
     imgproc::resize(&coarse, &mut out, target, 0.0, 0.0, imgproc::INTER_LINEAR)?;
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::core::{Point as CvPoint, Rect, Scalar};
+
+    #[test]
+    fn lines_of_a_label_plate_cannot_be_the_reference() {
+        // A dark top plate below a lighter seabed, its edge at a slant; on
+        // it a wide light-grey plate (too dim for the line mask) with a
+        // row of text, level: its rims are the most level long lines.
+        let (w, h) = (640, 360);
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC3, Scalar::all(150.0))
+                .unwrap();
+        let plate_pts: opencv::core::Vector<CvPoint> = [
+            CvPoint::new(0, 120),
+            CvPoint::new(w, 90),
+            CvPoint::new(w, h),
+            CvPoint::new(0, h),
+        ]
+        .into_iter()
+        .collect();
+        imgproc::fill_convex_poly_def(&mut img, &plate_pts, Scalar::all(60.0)).unwrap();
+        let label = Rect::new(150, 200, 340, 70);
+        imgproc::rectangle(&mut img, label, Scalar::all(185.0), -1, imgproc::LINE_8, 0).unwrap();
+        imgproc::put_text(
+            &mut img,
+            "MV-575A  XV",
+            CvPoint::new(165, 250),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            1.3,
+            Scalar::all(20.0),
+            3,
+            imgproc::LINE_8,
+            false,
+        )
+        .unwrap();
+        let a = Pipeline::new(Params::default()).analyze(&img).unwrap();
+        let inside = |s: &Segment| {
+            let b = LabelBox {
+                x: label.x,
+                y: label.y,
+                w: label.width,
+                h: label.height,
+                ink: 0.0,
+            };
+            within_box(s, &b, 4.0)
+        };
+        assert!(
+            a.labels
+                .iter()
+                .any(|b| b.x < 200 && b.x + b.w > 440 && b.y < 230),
+            "the plate is a label: {:?}",
+            a.labels
+        );
+        assert!(
+            a.lines.iter().any(|l| inside(&l.segment)),
+            "the plate's rims are lines"
+        );
+        assert!(a.candidates.iter().all(|l| !inside(&l.segment)));
+        let r = a.rotation.expect("the module edge is the reference");
+        assert!(
+            (r.reference.line().image_angle_deg().abs() - 2.7).abs() < 1.0,
+            "reference at {} deg",
+            r.reference.line().image_angle_deg()
+        );
+    }
 }

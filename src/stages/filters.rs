@@ -84,40 +84,33 @@ pub fn dilate_square(src: &Mat, k: i32) -> Result<Mat> {
     Ok(out)
 }
 
-/// Dilation of a binary mask by a `k` x `k` square, computed on a level
-/// `f` times smaller when `k` is large: max-pooled down, dilated by
-/// `ceil(k / f)`, brought back up by nearest neighbour. The result covers
-/// the exact dilation and exceeds it by less than `f` px per side (masks
-/// only ever need to cover).
-pub fn dilate_square_coarse(src: &Mat, k: i32) -> Result<Mat> {
-    // The coarse result exceeds the exact one by up to 2 (f - 1) px per
-    // side: f = 2 keeps that within what the mask's margin absorbs.
-    let f = if k >= 24 { 2 } else { 1 };
-    if f == 1 || src.cols() < 4 * f || src.rows() < 4 * f {
-        return dilate_square(src, k);
-    }
-    // Max-pool: any set pixel in an f x f cell sets the coarse cell. The
-    // area mean of a 0/255 mask is non-zero exactly then.
+/// Max-pools a binary mask by `f`: any set pixel in an `f` x `f` cell
+/// sets the coarse cell (the area mean of a 0/255 mask is non-zero
+/// exactly then). The last cells of a size not divisible by `f` are
+/// partial.
+pub fn max_pool(src: &Mat, f: i32) -> Result<Mat> {
     let small_size = Size::new((src.cols() + f - 1) / f, (src.rows() + f - 1) / f);
     let mut mean = Mat::default();
     imgproc::resize(src, &mut mean, small_size, 0.0, 0.0, imgproc::INTER_AREA)?;
     let mut pooled = Mat::default();
     imgproc::threshold(&mean, &mut pooled, 0.0, 255.0, imgproc::THRESH_BINARY)?;
-    // A pixel's k-square reaches r = k / 2 px (rounded up, for even k's
-    // off-centre anchor) beyond it; the coarse square must reach r px from
-    // every pixel of the cell: ceil(r / f) cells.
+    Ok(pooled)
+}
+
+/// The square, on a level `f` times coarser, that covers a `k` x `k`
+/// square's reach from every pixel of a cell. A pixel's k-square reaches
+/// r = k / 2 px (rounded up, for even k's off-centre anchor) beyond it;
+/// the coarse square must reach r px from every pixel of the cell:
+/// ceil(r / f) cells.
+pub fn coarse_square(k: i32, f: i32) -> i32 {
     let r = k / 2;
-    let kc = 2 * ((r + f - 1) / f) + 1;
-    let dilated = dilate_square(&pooled, kc)?;
+    2 * ((r + f - 1) / f) + 1
+}
+
+/// A coarse mask brought back to `size` by nearest neighbour.
+pub fn upsample_nearest(coarse: &Mat, size: Size) -> Result<Mat> {
     let mut out = Mat::default();
-    imgproc::resize(
-        &dilated,
-        &mut out,
-        src.size()?,
-        0.0,
-        0.0,
-        imgproc::INTER_NEAREST,
-    )?;
+    imgproc::resize(coarse, &mut out, size, 0.0, 0.0, imgproc::INTER_NEAREST)?;
     Ok(out)
 }
 
@@ -152,11 +145,15 @@ mod tests {
     }
 
     #[test]
-    fn coarse_dilation_covers_the_exact_one_and_little_more() {
+    fn pooled_dilation_covers_the_exact_one_and_little_more() {
         for (k, (w, h)) in [(41, (640, 360)), (80, (641, 359)), (120, (640, 360))] {
             let src = blobs(w, h);
             let exact = exact_dilate(&src, k);
-            let coarse = dilate_square_coarse(&src, k).unwrap();
+            let coarse = upsample_nearest(
+                &dilate_square(&max_pool(&src, 2).unwrap(), coarse_square(k, 2)).unwrap(),
+                src.size().unwrap(),
+            )
+            .unwrap();
             let mut missed = Mat::default();
             core::subtract_def(&exact, &coarse, &mut missed).unwrap();
             assert_eq!(

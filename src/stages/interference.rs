@@ -3,11 +3,11 @@
 //! with the frame border, inverted so 255 means "keep". Departures: isolated
 //! pixels and small blobs (marine snow) are dropped before dilating.
 
-use super::filters::{dilate_square, dilate_square_coarse};
+use super::filters::{coarse_square, dilate_square, max_pool, upsample_nearest};
 use super::preprocess::Preprocessed;
 use crate::params::{FrameParams, Params};
 use anyhow::Result;
-use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
+use opencv::core::{self, Mat, Rect, Scalar};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -33,31 +33,78 @@ pub fn paint_border(mask: &mut Mat, border: i32) -> Result<()> {
 /// Keeps set pixels with at least two set 8-neighbours. Without this every
 /// noise pixel above the threshold blanks a whole dilation square, cutting
 /// real edges into pieces; a 1-px text stroke still has two neighbours.
+/// A scan of the set pixels rather than a 3x3 box filter: the masks are
+/// sparse, and whole words of empty pixels are skipped at once (a fifth of
+/// the filter's cost on a typical frame).
 pub fn drop_isolated_pixels(binary: &Mat) -> Result<Mat> {
-    let mut ones = Mat::default();
-    imgproc::threshold(binary, &mut ones, 0.0, 1.0, imgproc::THRESH_BINARY)?;
-    let mut count = Mat::default();
-    imgproc::box_filter(
-        &ones,
-        &mut count,
-        -1,
-        Size::new(3, 3),
-        Point::new(-1, -1),
-        false,
-        core::BORDER_CONSTANT,
-    )?;
-    let mut dense = Mat::default();
-    imgproc::threshold(&count, &mut dense, 2.5, 255.0, imgproc::THRESH_BINARY)?;
-    let mut out = Mat::default();
-    core::bitwise_and_def(&dense, binary, &mut out)?;
+    let (w, h) = (binary.cols() as usize, binary.rows() as usize);
+    let mut out =
+        Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC1, Scalar::all(0.0))?;
+    if w == 0 || h == 0 {
+        return Ok(out);
+    }
+    let empty = vec![0u8; w];
+    let row = |y: usize| -> Result<&[u8]> { Ok(binary.at_row::<u8>(y as i32)?) };
+    for y in 0..h {
+        let cur = row(y)?;
+        let up = if y > 0 { row(y - 1)? } else { &empty[..] };
+        let down = if y + 1 < h { row(y + 1)? } else { &empty[..] };
+        let set = |r: &[u8], x: usize| (r[x] != 0) as u32;
+        let dst = out.at_row_mut::<u8>(y as i32)?;
+        let mut x = 0;
+        while x < w {
+            if x + 8 <= w && u64::from_ne_bytes(cur[x..x + 8].try_into().unwrap()) == 0 {
+                x += 8;
+                continue;
+            }
+            if cur[x] != 0 {
+                let (l, r) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                let mut n = 0;
+                for xx in l..=r {
+                    n += set(up, xx) + set(down, xx);
+                }
+                if l < x {
+                    n += set(cur, l);
+                }
+                if r > x {
+                    n += set(cur, r);
+                }
+                if n >= 2 {
+                    dst[x] = cur[x];
+                }
+            }
+            x += 1;
+        }
+    }
     Ok(out)
 }
 
+/// Which joined blobs of coloured or white pixels the line mask erases.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlobRule {
+    /// Blobs smaller than this many px are marine snow: kept visible.
+    pub min_area: i32,
+    /// Departure: a blob at least this long (bounding-box diagonal, px)
+    /// and thin (length^2 / area >= [`STRUCTURE_ELONGATION`]) is a beam
+    /// or pipe of the structure, not a label or text: kept visible.
+    /// `i32::MAX` masks every large blob, as the thesis.
+    pub structure_min_length: i32,
+}
+
+/// A structure blob spans at least this fraction of the frame width.
+pub const STRUCTURE_MIN_LENGTH: f64 = 0.25;
+
+/// Length^2 / area of a long thin blob: a straight band of length L and
+/// thickness t gives L / t. Label plates are at most about 5:1 (and their
+/// words, joined, less); a beam seen along the frame 10:1 and more.
+pub const STRUCTURE_ELONGATION: f64 = 8.0;
+
 /// Keeps only blobs that, joined by a `join`-px dilation, cover at least
-/// `min_area` px: words of overlay text and label plates, not specks of
-/// marine snow, each of which would otherwise blank a whole dilation square.
+/// `rule.min_area` px: words of overlay text and label plates, not specks of
+/// marine snow, each of which would otherwise blank a whole dilation square;
+/// and (departure) not long thin beams, whose edges are the lines sought.
 /// Returns the joined (dilated by `join`) mask of the kept blobs.
-pub fn keep_large_blobs(binary: &Mat, join: i32, min_area: i32) -> Result<Mat> {
+pub fn keep_large_blobs(binary: &Mat, join: i32, rule: BlobRule) -> Result<Mat> {
     let joined = dilate_square(binary, join)?;
     let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
     let n = imgproc::connected_components_with_stats(
@@ -68,14 +115,22 @@ pub fn keep_large_blobs(binary: &Mat, join: i32, min_area: i32) -> Result<Mat> {
         8,
         core::CV_32S,
     )?;
+    let stat = |i: i32, what: i32| stats.at_2d::<i32>(i, what).map(|v| *v as f64);
     let keep: Vec<bool> = (0..n)
-        .map(|i| {
-            i > 0
-                && stats
-                    .at_2d::<i32>(i, imgproc::CC_STAT_AREA)
-                    .map_or(false, |a| *a >= min_area)
+        .map(|i| -> Result<bool> {
+            if i == 0 {
+                return Ok(false);
+            }
+            let area = stat(i, imgproc::CC_STAT_AREA)?;
+            if area < rule.min_area as f64 {
+                return Ok(false);
+            }
+            let length = stat(i, imgproc::CC_STAT_WIDTH)?.hypot(stat(i, imgproc::CC_STAT_HEIGHT)?);
+            let structure = length >= rule.structure_min_length as f64
+                && length * length / area >= STRUCTURE_ELONGATION;
+            Ok(!structure)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut out = Mat::new_rows_cols_with_default(
         joined.rows(),
         joined.cols(),
@@ -109,21 +164,44 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
         255.0,
         imgproc::THRESH_BINARY,
     )?;
-    let (joined, rest) = if params.thesis_method {
-        (raw, fp.mask_dilate)
+    let mut mask = if params.thesis_method {
+        dilate_square(&raw, fp.mask_dilate)?
     } else {
         let labels = drop_isolated_pixels(&raw)?;
         let join = fp.mask_join.min(fp.mask_dilate);
         // Rectangular dilations add: join + rest - 1 = the thesis's square.
-        (
-            keep_large_blobs(&labels, join, fp.mask_min_blob)?,
-            fp.mask_dilate - join + 1,
-        )
-    };
-    let mut mask = if params.thesis_method {
-        dilate_square(&joined, rest)?
-    } else {
-        dilate_square_coarse(&joined, rest)?
+        let rest = fp.mask_dilate - join + 1;
+        let rule = BlobRule {
+            min_area: fp.mask_min_blob,
+            structure_min_length: if params.unmask_structure {
+                (STRUCTURE_MIN_LENGTH * fp.width as f64).round() as i32
+            } else {
+                i32::MAX
+            },
+        };
+        // On a level half the size when the square is large: the blobs'
+        // joining, labelling and dilation only mark regions, and cost a
+        // quarter there. The result covers the exact mask (and exceeds it
+        // by at most 2 px per side).
+        let f = if fp.mask_dilate >= 24 && raw.rows() >= 8 && raw.cols() >= 8 {
+            2
+        } else {
+            1
+        };
+        if f == 1 {
+            dilate_square(&keep_large_blobs(&labels, join, rule)?, rest)?
+        } else {
+            let pooled = max_pool(&labels, f)?;
+            let coarse_rule = BlobRule {
+                min_area: (rule.min_area + f * f - 1) / (f * f),
+                structure_min_length: rule.structure_min_length.saturating_add(f - 1) / f,
+            };
+            let joined = keep_large_blobs(&pooled, coarse_square(join, f), coarse_rule)?;
+            upsample_nearest(
+                &dilate_square(&joined, coarse_square(rest, f))?,
+                raw.size()?,
+            )?
+        }
     };
     paint_border(&mut mask, fp.border)?;
     let mut keep = Mat::default();
@@ -135,6 +213,7 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
 mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
+    use opencv::core::{Point, Size};
 
     #[test]
     fn snow_specks_go_text_words_stay() {
@@ -162,9 +241,77 @@ mod tests {
             false,
         )
         .unwrap();
-        let kept = keep_large_blobs(&m, 15, 1600).unwrap();
+        let rule = BlobRule {
+            min_area: 1600,
+            structure_min_length: i32::MAX,
+        };
+        let kept = keep_large_blobs(&m, 15, rule).unwrap();
         assert_eq!(*kept.at_2d::<u8>(50, 50).unwrap(), 0, "speck dropped");
         assert_eq!(*kept.at_2d::<u8>(140, 140).unwrap(), 255, "word kept");
+    }
+
+    /// The 3x3 box-filter count the scan replaces.
+    fn isolated_by_box_filter(binary: &Mat) -> Mat {
+        let mut ones = Mat::default();
+        imgproc::threshold(binary, &mut ones, 0.0, 1.0, imgproc::THRESH_BINARY).unwrap();
+        let mut count = Mat::default();
+        imgproc::box_filter(
+            &ones,
+            &mut count,
+            -1,
+            Size::new(3, 3),
+            Point::new(-1, -1),
+            false,
+            core::BORDER_CONSTANT,
+        )
+        .unwrap();
+        let mut dense = Mat::default();
+        imgproc::threshold(&count, &mut dense, 2.5, 255.0, imgproc::THRESH_BINARY).unwrap();
+        let mut out = Mat::default();
+        core::bitwise_and_def(&dense, binary, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn isolated_pixel_scan_equals_the_box_filter_count() {
+        // Random masks of several densities and odd sizes, set pixels on
+        // every border.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as u32
+        };
+        for (w, h, density) in [
+            (37, 23, 5),
+            (64, 48, 30),
+            (131, 7, 60),
+            (1, 9, 50),
+            (9, 1, 50),
+        ] {
+            let mut m =
+                Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+            for y in 0..h {
+                for x in 0..w {
+                    if next() % 100 < density {
+                        *m.at_2d_mut::<u8>(y, x).unwrap() = 255;
+                    }
+                }
+            }
+            let mut diff = Mat::default();
+            core::absdiff(
+                &drop_isolated_pixels(&m).unwrap(),
+                &isolated_by_box_filter(&m),
+                &mut diff,
+            )
+            .unwrap();
+            assert_eq!(
+                core::count_non_zero(&diff).unwrap(),
+                0,
+                "{w}x{h} at {density}%"
+            );
+        }
     }
 
     #[test]
@@ -192,6 +339,52 @@ mod tests {
             core::count_non_zero(&out).unwrap(),
             19,
             "stroke minus its two end pixels"
+        );
+    }
+
+    #[test]
+    fn yellow_beams_stay_visible_yellow_plates_are_masked() {
+        // Blue-green water, a long thin yellow beam across the frame at a
+        // slant and a compact yellow plate.
+        let mut img = Mat::new_rows_cols_with_default(
+            360,
+            640,
+            core::CV_8UC3,
+            Scalar::new(120.0, 90.0, 20.0, 0.0),
+        )
+        .unwrap();
+        let yellow = Scalar::new(0.0, 220.0, 255.0, 0.0);
+        imgproc::line(
+            &mut img,
+            Point::new(20, 250),
+            Point::new(620, 200),
+            yellow,
+            18,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(300, 60, 70, 28),
+            yellow,
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let pre = preprocess(&img).unwrap();
+        let params = Params::default();
+        let fp = params.for_frame(640, 360);
+        let keep = interference_mask(&pre, &params, &fp).unwrap();
+        assert_eq!(*keep.at_2d::<u8>(225, 320).unwrap(), 255, "beam kept");
+        assert_eq!(*keep.at_2d::<u8>(74, 335).unwrap(), 0, "plate masked");
+        let thesis = Params::default().thesis();
+        let keep = interference_mask(&pre, &thesis, &thesis.for_frame(640, 360)).unwrap();
+        assert_eq!(
+            *keep.at_2d::<u8>(225, 320).unwrap(),
+            0,
+            "the thesis masks the beam"
         );
     }
 
