@@ -38,11 +38,24 @@ pub const MIN_STRETCH_RANGE: f64 = 64.0;
 /// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
-    let mut hist = [0u64; 256];
+    // Four interleaved counts: one table serialises on repeated values.
+    let mut counts = [[0u32; 256]; 4];
     for y in 0..grey.rows() {
-        for v in grey.at_row::<u8>(y)? {
-            hist[*v as usize] += 1;
+        let row = grey.at_row::<u8>(y)?;
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            counts[0][q[0] as usize] += 1;
+            counts[1][q[1] as usize] += 1;
+            counts[2][q[2] as usize] += 1;
+            counts[3][q[3] as usize] += 1;
         }
+        for v in quads.remainder() {
+            counts[0][*v as usize] += 1;
+        }
+    }
+    let mut hist = [0u64; 256];
+    for (i, h) in hist.iter_mut().enumerate() {
+        *h = counts.iter().map(|c| c[i] as u64).sum();
     }
     let total: u64 = hist.iter().sum();
     let percentile = |q: f64| {
@@ -132,30 +145,21 @@ pub fn drop_short_chains(edges: &Mat, min_extent: i32) -> Result<Mat> {
         // elongated and kept; a ring or speck is about as tall as wide.
         let keep = w.max(h) >= min_extent || 2 * w.min(h) < w.max(h);
         if !keep {
-            // Filled: a ring's inside holds nothing of a longer chain,
-            // which would have joined the ring (and small chains inside it
-            // are erased with it, as they would be on their own).
-            imgproc::draw_contours(
-                &mut out,
-                &contours,
-                i as i32,
+            // The chain's own pixels, found from one of its boundary
+            // points by an 8-connected fill of its bounding box (a chain
+            // lies inside its box). Cheaper than drawing the contour,
+            // and exact: a chain inside a ring's hole is a chain of its
+            // own, judged by itself.
+            let seed = c.get(0)?;
+            let mut roi = Mat::roi_mut(&mut out, r)?;
+            imgproc::flood_fill(
+                &mut roi,
+                core::Point::new(seed.x - r.x, seed.y - r.y),
                 core::Scalar::all(0.0),
-                imgproc::FILLED,
-                imgproc::LINE_8,
-                &core::no_array(),
-                0,
-                core::Point::new(0, 0),
-            )?;
-            imgproc::draw_contours(
-                &mut out,
-                &contours,
-                i as i32,
+                None,
                 core::Scalar::all(0.0),
-                1,
-                imgproc::LINE_8,
-                &core::no_array(),
-                0,
-                core::Point::new(0, 0),
+                core::Scalar::all(0.0),
+                8,
             )?;
         }
     }

@@ -13,13 +13,11 @@ pub fn gaussian_sigma(ksize: i32) -> f64 {
     0.3 * ((ksize as f64 - 1.0) * 0.5 - 1.0) + 0.8
 }
 
-/// Downscale factor that keeps at least ~2 px of sigma on the coarse level.
+/// Downscale factor that keeps at least 1.6 px of sigma on the coarse
+/// level (at most 4): the blur's result then differs from the full one by
+/// a few grey levels (tested), and its cost falls with the factor squared.
 fn factor_for_sigma(sigma: f64) -> i32 {
-    match sigma {
-        s if s >= 8.0 => 4,
-        s if s >= 4.0 => 2,
-        _ => 1,
-    }
+    ((sigma / 1.6).floor() as i32).clamp(1, 4)
 }
 
 fn odd_at_least_3(v: f64) -> i32 {
@@ -43,9 +41,8 @@ pub fn gaussian_blur_coarse(src: &Mat, ksize: i32) -> Result<Mat> {
         imgproc::gaussian_blur_def(src, &mut out, Size::new(ksize, ksize), 0.0)?;
         return Ok(out);
     }
-    let small_size = Size::new((src.cols() + f - 1) / f, (src.rows() + f - 1) / f);
-    let mut small = Mat::default();
-    imgproc::resize(src, &mut small, small_size, 0.0, 0.0, imgproc::INTER_AREA)?;
+    let padded = pad_to_multiple(src, f, core::BORDER_REPLICATE)?;
+    let small = area_down(&padded, f)?;
     let s = sigma / f as f64;
     let k = odd_at_least_3(6.0 * s + 1.0);
     let mut blurred = Mat::default();
@@ -60,10 +57,41 @@ pub fn gaussian_blur_coarse(src: &Mat, ksize: i32) -> Result<Mat> {
     imgproc::resize(
         &blurred,
         &mut out,
-        src.size()?,
+        padded.size()?,
         0.0,
         0.0,
         imgproc::INTER_LINEAR,
+    )?;
+    if out.size()? == src.size()? {
+        return Ok(out);
+    }
+    Ok(Mat::roi(&out, core::Rect::new(0, 0, src.cols(), src.rows()))?.try_clone()?)
+}
+
+/// `src` extended at the right and bottom to whole multiples of `f`
+/// (unchanged, shared, when it already is one).
+fn pad_to_multiple(src: &Mat, f: i32, border: i32) -> Result<Mat> {
+    let (right, bottom) = ((f - src.cols() % f) % f, (f - src.rows() % f) % f);
+    if right == 0 && bottom == 0 {
+        return Ok(src.clone());
+    }
+    let mut out = Mat::default();
+    core::copy_make_border(src, &mut out, 0, bottom, 0, right, border, Scalar::all(0.0))?;
+    Ok(out)
+}
+
+/// Area averaging by a whole factor of an image whose sides are
+/// multiples of it. OpenCV's area resize has a fast path only for whole
+/// factors: 852 -> 426 columns takes 0.02 ms, 853 -> 427 0.5 ms.
+fn area_down(src: &Mat, f: i32) -> Result<Mat> {
+    let mut out = Mat::default();
+    imgproc::resize(
+        src,
+        &mut out,
+        Size::new(src.cols() / f, src.rows() / f),
+        0.0,
+        0.0,
+        imgproc::INTER_AREA,
     )?;
     Ok(out)
 }
@@ -89,9 +117,7 @@ pub fn dilate_square(src: &Mat, k: i32) -> Result<Mat> {
 /// exactly then). The last cells of a size not divisible by `f` are
 /// partial.
 pub fn max_pool(src: &Mat, f: i32) -> Result<Mat> {
-    let small_size = Size::new((src.cols() + f - 1) / f, (src.rows() + f - 1) / f);
-    let mut mean = Mat::default();
-    imgproc::resize(src, &mut mean, small_size, 0.0, 0.0, imgproc::INTER_AREA)?;
+    let mean = area_down(&pad_to_multiple(src, f, core::BORDER_CONSTANT)?, f)?;
     let mut pooled = Mat::default();
     imgproc::threshold(&mean, &mut pooled, 0.0, 255.0, imgproc::THRESH_BINARY)?;
     Ok(pooled)
@@ -171,8 +197,13 @@ mod tests {
 
     #[test]
     fn coarse_blur_matches_the_full_gaussian() {
-        let src = blobs(640, 360);
-        for k in [23, 47, 71] {
+        for (k, (w, h)) in [
+            (23, (640, 360)),
+            (47, (640, 360)),
+            (71, (640, 360)),
+            (47, (853, 481)),
+        ] {
+            let src = blobs(w, h);
             let mut exact = Mat::default();
             imgproc::gaussian_blur_def(&src, &mut exact, Size::new(k, k), 0.0).unwrap();
             let coarse = gaussian_blur_coarse(&src, k).unwrap();
