@@ -153,7 +153,7 @@ pub struct SimArgs {
     /// Also write every run as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
-    /// Also write every step's annotated frame here (run<R>_step<S>.png), to see why a run failed.
+    /// Also write every step's annotated frame here (run<R>_step<S>.png), to see why a run failed, and the rendered frame (run<R>_step<S>_frame.png), to rerun `frame` on it.
     #[arg(long, value_name = "DIR")]
     pub png_dir: Option<PathBuf>,
     /// No line per run on stderr.

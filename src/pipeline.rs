@@ -16,7 +16,7 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{
-    estimate_translation, extend_to_corners, open_end_side, Translation,
+    beam_extent, estimate_translation, extend_to_corners, open_end_side, Translation,
 };
 use crate::stages::vanishing::{
     least_squares_intersection, vertical_vanishing_point, AnchoredLine,
@@ -455,7 +455,16 @@ fn translation_of(
     // reach, the run's gap rule): an end this close to the border is where
     // the edge leaves the frame, not a corner.
     let margin = border as f64 + (0.02 * w as f64).max(3.0);
-    let visible = &rotation.reference.segment;
+    let visible = &if p.refine_lines {
+        let parallels: Vec<Segment> = lines
+            .iter()
+            .filter(|l| l.class.is_horizontal())
+            .map(|l| l.segment)
+            .collect();
+        beam_extent(&rotation.reference.segment, &parallels, BEAM_GAP * h as f64)
+    } else {
+        rotation.reference.segment
+    };
     let edge = if p.refine_lines {
         extend_to_corners(visible, &verticals, w as f64, h as f64, margin)
     } else {
@@ -463,11 +472,22 @@ fn translation_of(
     };
     let t = estimate_translation(&edge, camera, p.offset_tolerance, p.camera.camera_height_m);
     if p.refine_lines {
-        t.towards_open_end(open_end_side(visible, &edge, w as f64, h as f64, margin))
+        t.towards_open_end(
+            open_end_side(visible, &edge, w as f64, h as f64, margin),
+            &edge.line,
+            camera,
+            p.offset_tolerance,
+            p.camera.camera_height_m,
+        )
     } else {
         t
     }
 }
+
+/// The widest gap between a beam's two edges, as a fraction of the frame
+/// height (a 0.2 m beam at 1.5 m range and 60 deg field of view, 720 rows:
+/// about 40 px).
+const BEAM_GAP: f64 = 0.06;
 
 /// Both ends of `segment` inside `b` grown by `margin` px.
 fn within_box(segment: &Segment, b: &LabelBox, margin: f64) -> bool {

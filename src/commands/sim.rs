@@ -86,6 +86,11 @@ pub fn sim(args: &SimArgs) -> Result<i32> {
                 std::fs::create_dir_all(dir).map_err(|e| {
                     rovvision::error::output_error(format!("cannot create {}: {e}", dir.display()))
                 })?;
+                // The rendered frame itself, to rerun `frame` on it.
+                rovvision::output::write_png(
+                    &dir.join(format!("run{run:03}_step{steps:02}_frame.png")),
+                    &img,
+                )?;
                 rovvision::output::write_png(
                     &dir.join(format!("run{run:03}_step{steps:02}.png")),
                     &canvas,

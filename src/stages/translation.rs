@@ -12,6 +12,49 @@ pub struct Translation {
     pub direction: Direction,
 }
 
+/// The reference edge's visible extent, widened by the parallel edges
+/// beside it: the other edge of the same beam (within `gap` px, at most
+/// 2 deg apart, overlapping it along the line). A beam's two edges show
+/// the same side, but snow, light or texture break one edge's pixels
+/// where the other's go on (or its line, a fraction of a degree off,
+/// leaves the edge pixels); the side reaches as far as either shows.
+/// Departure from the thesis, which takes one line's run.
+pub fn beam_extent(reference: &Segment, parallels: &[Segment], gap: f64) -> Segment {
+    let line = reference.line;
+    let (t0, t1) = (line.along(reference.start), line.along(reference.end));
+    let (mut lo, mut hi) = (t0.min(t1), t0.max(t1));
+    let (c0, s0) = line.normal();
+    for other in parallels {
+        let (c, s) = other.line.normal();
+        // Normals may point either way: compare the lines' directions.
+        let cos = (c * c0 + s * s0).abs().min(1.0);
+        if cos.acos().to_degrees() > 2.0 {
+            continue;
+        }
+        let d = line.signed_distance(other.midpoint()).abs();
+        if d > gap || d < 1.0 {
+            continue;
+        }
+        let (a, b) = (line.along(other.start), line.along(other.end));
+        let (olo, ohi) = (a.min(b), a.max(b));
+        let overlap = ohi.min(t0.max(t1)) - olo.max(t0.min(t1));
+        if overlap < 0.0 {
+            continue;
+        }
+        lo = lo.min(olo);
+        hi = hi.max(ohi);
+    }
+    let mut out = *reference;
+    if t0 <= t1 {
+        out.start = line.point_at(lo);
+        out.end = line.point_at(hi);
+    } else {
+        out.start = line.point_at(hi);
+        out.end = line.point_at(lo);
+    }
+    out
+}
+
 /// Where the reference edge runs out of the frame, its visible midpoint is
 /// not the side's midpoint. The module's corner on that side still lies
 /// where a near-vertical structure line (a vertical corner edge, or a
@@ -80,21 +123,45 @@ pub fn open_end_side(
     (dx.abs() > 1.0).then_some(dx.signum())
 }
 
+/// With one end of the side out of view, the target is put at least this
+/// many hold tolerances from the image centre towards that end.
+pub const OPEN_END_STEP: f64 = 2.0;
+
 impl Translation {
     /// Departure: with one end of the side out of view, a visible midpoint
     /// within the hold tolerance does not mean centred; the vehicle must
     /// move towards the open end until the far corner comes into view.
-    pub fn towards_open_end(mut self, side: Option<f64>) -> Translation {
+    /// The true midpoint lies beyond the visible one by an unknown amount:
+    /// the target is moved along the edge to [`OPEN_END_STEP`] tolerances
+    /// from the centre, so that `offset_px` and `offset_m` ask for a step
+    /// of that size rather than none.
+    pub fn towards_open_end(
+        self,
+        side: Option<f64>,
+        edge: &Line,
+        camera: &Camera,
+        tolerance: f64,
+        camera_height_m: Option<f64>,
+    ) -> Translation {
         // Beyond the tolerance on the other side the measurement stands:
         // the open end only moves the true midpoint towards it.
-        if let (Some(side), Direction::Hold) = (side, self.direction) {
-            self.direction = if side < 0.0 {
-                Direction::Left
-            } else {
-                Direction::Right
-            };
-        }
-        self
+        let (Some(side), Direction::Hold) = (side, self.direction) else {
+            return self;
+        };
+        let x = camera.cx + side * OPEN_END_STEP * tolerance * camera.width;
+        let (c, s) = edge.normal();
+        let y = if s.abs() > 1e-6 {
+            (edge.rho - c * x) / s
+        } else {
+            self.target.y
+        };
+        let mut t = translation_at(Point::new(x, y), camera, tolerance, camera_height_m);
+        t.direction = if side < 0.0 {
+            Direction::Left
+        } else {
+            Direction::Right
+        };
+        t
     }
 }
 
@@ -119,7 +186,15 @@ pub fn estimate_translation(
     tolerance: f64,
     camera_height_m: Option<f64>,
 ) -> Translation {
-    let target = reference.midpoint();
+    translation_at(reference.midpoint(), camera, tolerance, camera_height_m)
+}
+
+fn translation_at(
+    target: Point,
+    camera: &Camera,
+    tolerance: f64,
+    camera_height_m: Option<f64>,
+) -> Translation {
     let offset_px = target.x - camera.cx;
     let offset_m = camera_height_m
         .and_then(|h| camera.ground_point(target, h))
@@ -187,6 +262,26 @@ mod tests {
     }
 
     #[test]
+    fn the_beams_other_edge_widens_the_extent_far_lines_do_not() {
+        // The reference runs 90..830 at y = 227; the beam's upper edge at
+        // y = 200 runs on to the left border; a pipe 100 px lower runs
+        // wider still, a short tilted line is no beam edge, and a piece of
+        // the upper edge beyond the reference's end does not join it.
+        let reference = segment(Point::new(830.0, 227.0), Point::new(90.0, 227.0));
+        let upper = segment(Point::new(8.0, 200.0), Point::new(830.0, 200.5));
+        let pipe = segment(Point::new(0.0, 327.0), Point::new(960.0, 327.0));
+        let tilted = segment(Point::new(0.0, 215.0), Point::new(400.0, 245.0));
+        let apart = segment(Point::new(840.0, 200.0), Point::new(950.0, 200.0));
+        let out = beam_extent(&reference, &[upper, pipe, tilted, apart, reference], 32.0);
+        assert!((out.end.x - 8.0).abs() < 0.5, "{:?}", out.end);
+        assert!((out.start.x - 830.0).abs() < 0.5, "{:?}", out.start);
+        assert!(
+            (out.end.y - 227.0).abs() < 0.5,
+            "stays on the reference line"
+        );
+    }
+
+    #[test]
     fn one_open_end_means_move_towards_it_even_within_tolerance() {
         let cam = Camera::from_hfov(1280, 720, 60.0, 45.0);
         // Runs out of the frame on the left; the right corner is at 1220.
@@ -195,7 +290,12 @@ mod tests {
         assert_eq!(side, Some(-1.0));
         let t = estimate_translation(&seg, &cam, 0.03, None);
         assert_eq!(t.direction, Direction::Hold);
-        assert_eq!(t.towards_open_end(side).direction, Direction::Left);
+        let moved = t.towards_open_end(side, &seg.line, &cam, 0.03, Some(1.2));
+        assert_eq!(moved.direction, Direction::Left);
+        // The target moves along the edge to two tolerances left of centre.
+        assert!((moved.offset_px + 2.0 * 0.03 * 1280.0).abs() < 1e-6);
+        assert!(seg.line.signed_distance(moved.target).abs() < 1e-6);
+        assert!(moved.offset_m.unwrap() < 0.0);
         // Both ends inside, or both at the border: no open end.
         let inner = segment(Point::new(300.0, 400.0), Point::new(990.0, 400.0));
         assert_eq!(open_end_side(&inner, &inner, 1280.0, 720.0, 13.0), None);
@@ -215,7 +315,9 @@ mod tests {
         right.offset_px = 80.0;
         right.direction = Direction::Right;
         assert_eq!(
-            right.towards_open_end(Some(-1.0)).direction,
+            right
+                .towards_open_end(Some(-1.0), &inner.line, &cam, 0.03, None)
+                .direction,
             Direction::Right
         );
     }
