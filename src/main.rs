@@ -8,6 +8,7 @@ use cli::{Cli, Command};
 use rovvision::error::exit_code_of;
 
 fn main() {
+    rovvision::resources::retain_freed_buffers();
     // FFmpeg prints its own errors ("moov atom not found") to stderr; ours
     // say the same in one line. A user who sets the variable sees FFmpeg's.
     if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {

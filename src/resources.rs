@@ -1,4 +1,23 @@
-//! Process CPU time and memory, for the benchmark figures.
+//! Process CPU time and memory, for the benchmark figures; and how the
+//! allocator keeps the frame buffers.
+
+/// Keeps freed frame-sized buffers in the process for reuse. Every stage
+/// allocates its output images afresh (OpenCV's API), and glibc serves
+/// blocks this large with mmap or returns them to the system at the heap's
+/// top, so each frame faulted about 5 MB of pages in again (1080p: 1200
+/// page faults per frame, ~10% of the CPU time in the kernel). With a fixed
+/// mmap threshold of 64 MiB and no trimming below 1 GiB, the buffers of
+/// one frame serve the next: 150 faults per frame. Peak RSS is unchanged
+/// (the same buffers are live at the peak either way); call once, first.
+pub fn retain_freed_buffers() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called before any
+    // thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
 
 /// User + system CPU seconds of this process (all threads) so far.
 pub fn cpu_seconds() -> f64 {
