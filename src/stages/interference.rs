@@ -342,17 +342,33 @@ mod tests {
         );
     }
 
-    #[test]
-    fn yellow_beams_stay_visible_yellow_plates_are_masked() {
-        // Blue-green water, a long thin yellow beam across the frame at a
-        // slant and a compact yellow plate.
-        let mut img = Mat::new_rows_cols_with_default(
+    /// A 640x360 frame of blue-green water.
+    fn blue_green_water() -> Mat {
+        Mat::new_rows_cols_with_default(
             360,
             640,
             core::CV_8UC3,
             Scalar::new(120.0, 90.0, 20.0, 0.0),
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    fn fill(img: &mut Mat, r: Rect, colour: Scalar) {
+        imgproc::rectangle(img, r, colour, -1, imgproc::LINE_8, 0).unwrap();
+    }
+
+    /// The default line mask of a 640x360 frame, and its pixel sizes.
+    fn default_mask(pre: &Preprocessed) -> (Mat, FrameParams) {
+        let params = Params::default();
+        let fp = params.for_frame(640, 360);
+        (interference_mask(pre, &params, &fp).unwrap(), fp)
+    }
+
+    #[test]
+    fn yellow_beams_stay_visible_yellow_plates_are_masked() {
+        // Blue-green water, a long thin yellow beam across the frame at a
+        // slant and a compact yellow plate.
+        let mut img = blue_green_water();
         let yellow = Scalar::new(0.0, 220.0, 255.0, 0.0);
         imgproc::line(
             &mut img,
@@ -364,19 +380,9 @@ mod tests {
             0,
         )
         .unwrap();
-        imgproc::rectangle(
-            &mut img,
-            Rect::new(300, 60, 70, 28),
-            yellow,
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
+        fill(&mut img, Rect::new(300, 60, 70, 28), yellow);
         let pre = preprocess(&img).unwrap();
-        let params = Params::default();
-        let fp = params.for_frame(640, 360);
-        let keep = interference_mask(&pre, &params, &fp).unwrap();
+        let (keep, _) = default_mask(&pre);
         assert_eq!(*keep.at_2d::<u8>(225, 320).unwrap(), 255, "beam kept");
         assert_eq!(*keep.at_2d::<u8>(74, 335).unwrap(), 0, "plate masked");
         let thesis = Params::default().thesis();
@@ -391,26 +397,10 @@ mod tests {
     #[test]
     fn white_text_and_border_are_masked_water_is_kept() {
         // Blue-green water with a word-sized white blob around (100, 100).
-        let mut img = Mat::new_rows_cols_with_default(
-            360,
-            640,
-            core::CV_8UC3,
-            Scalar::new(120.0, 90.0, 20.0, 0.0),
-        )
-        .unwrap();
-        imgproc::rectangle(
-            &mut img,
-            Rect::new(80, 94, 40, 12),
-            Scalar::all(250.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
+        let mut img = blue_green_water();
+        fill(&mut img, Rect::new(80, 94, 40, 12), Scalar::all(250.0));
         let pre = preprocess(&img).unwrap();
-        let params = Params::default();
-        let fp = params.for_frame(640, 360);
-        let keep = interference_mask(&pre, &params, &fp).unwrap();
+        let (keep, fp) = default_mask(&pre);
         let at = |y: i32, x: i32| *keep.at_2d::<u8>(y, x).unwrap();
         assert_eq!(at(100, 100), 0, "white blob masked");
         assert_eq!(at(100, 100 + fp.mask_dilate / 2), 0, "dilated around it");
