@@ -465,7 +465,9 @@ fn grow_plates(
 
 /// Least difference, in grey levels, between a plate and the rest of its
 /// window: below it, Otsu split texture, not a plate from its surface.
-const PLATE_CONTRAST: f64 = 5.0;
+/// 5 levels missed plates in dark water (set 9191's corner orbit) that 3
+/// finds; the TRANSDEC pool frames' false labels did not rise (28 of 234).
+const PLATE_CONTRAST: f64 = 3.0;
 
 fn plates_in_window(
     opened: &Mat,
