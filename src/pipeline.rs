@@ -16,7 +16,7 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{
-    beam_extent, estimate_translation, extend_to_corners, open_end_side, Translation,
+    beam_extent, corner_at, estimate_translation, extend_to_corners, open_end_side, Translation,
 };
 use crate::stages::vanishing::{
     least_squares_intersection, vertical_vanishing_point, AnchoredLine,
@@ -446,11 +446,12 @@ fn translation_of(
     (w, h): (u32, u32),
     border: i32,
 ) -> Translation {
-    let verticals: Vec<_> = lines
+    let vertical_runs: Vec<Segment> = lines
         .iter()
         .filter(|l| l.class.is_vertical())
-        .map(|l| *l.line())
+        .map(|l| l.segment)
         .collect();
+    let verticals: Vec<_> = vertical_runs.iter().map(|s| s.line).collect();
     // An edge run stops a little short of the masked border (the blur's
     // reach, the run's gap rule): an end this close to the border is where
     // the edge leaves the frame, not a corner.
@@ -473,7 +474,26 @@ fn translation_of(
     let t = estimate_translation(&edge, camera, p.offset_tolerance, p.camera.camera_height_m);
     if p.refine_lines {
         t.towards_open_end(
-            open_end_side(visible, &edge, w as f64, h as f64, margin),
+            open_end_side(
+                visible,
+                &edge,
+                (w as f64, h as f64),
+                margin,
+                (
+                    corner_at(
+                        visible.start,
+                        &vertical_runs,
+                        0.03 * w as f64,
+                        0.15 * h as f64,
+                    ),
+                    corner_at(
+                        visible.end,
+                        &vertical_runs,
+                        0.03 * w as f64,
+                        0.15 * h as f64,
+                    ),
+                ),
+            ),
             &edge.line,
             camera,
             p.offset_tolerance,

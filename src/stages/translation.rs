@@ -97,23 +97,33 @@ pub fn extend_to_corners(
     out
 }
 
-/// The x direction (-1 left, +1 right) in which the side runs out of the
-/// frame when exactly one of its ends is open: at the border in the visible
-/// `edge` and not moved to a corner by [`extend_to_corners`] (`extended`).
-/// That end is not a corner, so the side's true midpoint lies farther that
-/// way than the midpoint found. `None` when both or neither end are open.
+/// The x direction (-1 left, +1 right) in which the side runs on beyond
+/// what is seen when exactly one of its ends is not a corner: an end at
+/// the border in the visible `edge` and not moved to a corner by
+/// [`extend_to_corners`] (`extended`) runs out of the frame; an end inside
+/// the frame where no corner line meets it (`cornered` false for it) is
+/// where its edge pixels faded (light fall-off, haze), not a corner. The
+/// side's true midpoint lies farther that way than the midpoint found.
+/// `None` when both or neither end are corners.
 pub fn open_end_side(
     edge: &Segment,
     extended: &Segment,
-    width: f64,
-    height: f64,
+    (width, height): (f64, f64),
     margin: f64,
+    cornered: (bool, bool),
 ) -> Option<f64> {
     let at_border = |p: Point| {
         p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
     };
-    let start_open = at_border(edge.start) && extended.start == edge.start;
-    let end_open = at_border(edge.end) && extended.end == edge.end;
+    let open = |p: Point, moved: bool, seen: bool| {
+        if at_border(p) {
+            !moved
+        } else {
+            !seen
+        }
+    };
+    let start_open = open(edge.start, extended.start != edge.start, cornered.0);
+    let end_open = open(edge.end, extended.end != edge.end, cornered.1);
     let (open, closed) = match (start_open, end_open) {
         (true, false) => (extended.start, extended.end),
         (false, true) => (extended.end, extended.start),
@@ -121,6 +131,17 @@ pub fn open_end_side(
     };
     let dx = open.x - closed.x;
     (dx.abs() > 1.0).then_some(dx.signum())
+}
+
+/// Whether a near-vertical structure line meets the reference edge at
+/// `end`: passes within `across` px of it and has an end within `along`
+/// px of it (a corner's vertical edge starts at the corner, or at the
+/// beam's lower edge just below it).
+pub fn corner_at(end: Point, verticals: &[Segment], across: f64, along: f64) -> bool {
+    verticals.iter().any(|v| {
+        let near = |q: Point| (q.x - end.x).hypot(q.y - end.y);
+        v.line.signed_distance(end).abs() <= across && near(v.start).min(near(v.end)) <= along
+    })
 }
 
 /// With one end of the side out of view, the target is put at least this
@@ -286,7 +307,8 @@ mod tests {
         let cam = Camera::from_hfov(1280, 720, 60.0, 45.0);
         // Runs out of the frame on the left; the right corner is at 1220.
         let seg = segment(Point::new(2.0, 400.0), Point::new(1220.0, 380.0));
-        let side = open_end_side(&seg, &seg, 1280.0, 720.0, 13.0);
+        let frame = (1280.0, 720.0);
+        let side = open_end_side(&seg, &seg, frame, 13.0, (false, true));
         assert_eq!(side, Some(-1.0));
         let t = estimate_translation(&seg, &cam, 0.03, None);
         assert_eq!(t.direction, Direction::Hold);
@@ -298,15 +320,26 @@ mod tests {
         assert!(moved.offset_m.unwrap() < 0.0);
         // Both ends inside, or both at the border: no open end.
         let inner = segment(Point::new(300.0, 400.0), Point::new(990.0, 400.0));
-        assert_eq!(open_end_side(&inner, &inner, 1280.0, 720.0, 13.0), None);
+        assert_eq!(
+            open_end_side(&inner, &inner, frame, 13.0, (true, true)),
+            None
+        );
+        // An inside end that no corner line meets is open too.
+        assert_eq!(
+            open_end_side(&inner, &inner, frame, 13.0, (true, false)),
+            Some(1.0)
+        );
         let across = segment(Point::new(1.0, 400.0), Point::new(1279.0, 400.0));
-        assert_eq!(open_end_side(&across, &across, 1280.0, 720.0, 13.0), None);
+        assert_eq!(
+            open_end_side(&across, &across, frame, 13.0, (false, false)),
+            None
+        );
         // Across the frame, with the right end moved to a corner beyond
         // it: the left end is the open one.
         let mut cornered = across;
         cornered.end = Point::new(1400.0, 400.0);
         assert_eq!(
-            open_end_side(&across, &cornered, 1280.0, 720.0, 13.0),
+            open_end_side(&across, &cornered, frame, 13.0, (false, false)),
             Some(-1.0)
         );
         // A target clearly on the other side stays as measured.
@@ -320,6 +353,20 @@ mod tests {
                 .direction,
             Direction::Right
         );
+    }
+
+    #[test]
+    fn a_corner_line_meets_the_end_a_distant_or_passing_line_does_not() {
+        let end = Point::new(700.0, 300.0);
+        // Starts at the beam's lower edge 20 px below the corner.
+        let corner = segment(Point::new(702.0, 320.0), Point::new(760.0, 600.0));
+        assert!(corner_at(end, &[corner], 30.0, 100.0));
+        // On the same line but starting 300 px below: a bar, no corner.
+        let bar = segment(Point::new(763.0, 600.0), Point::new(780.0, 700.0));
+        assert!(!corner_at(end, &[bar], 30.0, 100.0));
+        // Near the end but off its line by 80 px.
+        let beside = segment(Point::new(780.0, 310.0), Point::new(800.0, 500.0));
+        assert!(!corner_at(end, &[beside], 30.0, 100.0));
     }
 
     #[test]
