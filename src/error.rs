@@ -96,7 +96,6 @@ pub fn check_input_file(path: &std::path::Path, what: &str) -> anyhow::Result<()
     Ok(())
 }
 
-/// The exit code for an error chain: the first [`UserError`] in it decides.
 /// The chain of causes, outermost first, as one line.
 pub fn one_line(err: &anyhow::Error) -> String {
     err.chain()
@@ -106,6 +105,7 @@ pub fn one_line(err: &anyhow::Error) -> String {
         .replace('\n', " ")
 }
 
+/// The exit code for an error chain: the first [`UserError`] in it decides.
 pub fn exit_code_of(err: &anyhow::Error) -> i32 {
     err.chain()
         .find_map(|e| e.downcast_ref::<UserError>())

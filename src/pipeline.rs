@@ -12,7 +12,8 @@ use crate::stages::preprocess::{preprocess, to_bgr8};
 use crate::stages::profile::edge_profile;
 use crate::stages::refine::{refine, RefineConfig, Segment};
 use crate::stages::rotation::{
-    estimate_rotation, maneuver, reference_line, ClassifiedLine, Maneuver, Rotation,
+    estimate_rotation, maneuver, reference_candidates, reference_line, ClassifiedLine, Maneuver,
+    Rotation,
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{
@@ -361,12 +362,8 @@ impl Pipeline {
             .copied()
             .collect();
         let min_length = p.refine_lines.then_some(p.reference_min_length * w as f64);
-        let candidates: Vec<ClassifiedLine> = surface_edges
-            .iter()
-            .filter(|l| l.class.is_horizontal())
-            .filter(|l| {
-                min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m)
-            })
+        let candidates: Vec<ClassifiedLine> = reference_candidates(&surface_edges, min_length)
+            .into_iter()
             .copied()
             .collect();
         let rotation = reference_line(&surface_edges, min_length, &camera, 3.0)
@@ -446,62 +443,41 @@ fn translation_of(
     (w, h): (u32, u32),
     border: i32,
 ) -> Translation {
-    let vertical_runs: Vec<Segment> = lines
-        .iter()
-        .filter(|l| l.class.is_vertical())
-        .map(|l| l.segment)
-        .collect();
+    let (tolerance, height_m) = (p.offset_tolerance, p.camera.camera_height_m);
+    if !p.refine_lines {
+        // Unrefined Hough lines span the frame: no extent to reason about.
+        return estimate_translation(&rotation.reference.segment, camera, tolerance, height_m);
+    }
+    let segments_of = |horizontal: bool| -> Vec<Segment> {
+        lines
+            .iter()
+            .filter(|l| l.class.is_horizontal() == horizontal)
+            .map(|l| l.segment)
+            .collect()
+    };
+    let vertical_runs = segments_of(false);
     let verticals: Vec<_> = vertical_runs.iter().map(|s| s.line).collect();
     // An edge run stops a little short of the masked border (the blur's
     // reach, the run's gap rule): an end this close to the border is where
     // the edge leaves the frame, not a corner.
     let margin = border as f64 + (0.02 * w as f64).max(3.0);
-    let visible = &if p.refine_lines {
-        let parallels: Vec<Segment> = lines
-            .iter()
-            .filter(|l| l.class.is_horizontal())
-            .map(|l| l.segment)
-            .collect();
-        beam_extent(&rotation.reference.segment, &parallels, BEAM_GAP * h as f64)
-    } else {
-        rotation.reference.segment
-    };
-    let edge = if p.refine_lines {
-        extend_to_corners(visible, &verticals, w as f64, h as f64, margin)
-    } else {
-        *visible
-    };
-    let t = estimate_translation(&edge, camera, p.offset_tolerance, p.camera.camera_height_m);
-    if p.refine_lines {
-        t.towards_open_end(
-            open_end_side(
-                visible,
-                &edge,
-                (w as f64, h as f64),
-                margin,
-                (
-                    corner_at(
-                        visible.start,
-                        &vertical_runs,
-                        0.03 * w as f64,
-                        0.15 * h as f64,
-                    ),
-                    corner_at(
-                        visible.end,
-                        &vertical_runs,
-                        0.03 * w as f64,
-                        0.15 * h as f64,
-                    ),
-                ),
-            ),
-            &edge.line,
-            camera,
-            p.offset_tolerance,
-            p.camera.camera_height_m,
-        )
-    } else {
-        t
-    }
+    let frame = (w as f64, h as f64);
+    let visible = beam_extent(
+        &rotation.reference.segment,
+        &segments_of(true),
+        BEAM_GAP * h as f64,
+    );
+    let edge = extend_to_corners(&visible, &verticals, frame.0, frame.1, margin);
+    let cornered = |end: Point| corner_at(end, &vertical_runs, 0.03 * frame.0, 0.15 * frame.1);
+    let side = open_end_side(
+        &visible,
+        &edge,
+        frame,
+        margin,
+        (cornered(visible.start), cornered(visible.end)),
+    );
+    estimate_translation(&edge, camera, tolerance, height_m)
+        .towards_open_end(side, &edge.line, camera, tolerance, height_m)
 }
 
 /// The widest gap between a beam's two edges, as a fraction of the frame

@@ -279,10 +279,7 @@ fn labels_of(
         imgproc::CHAIN_APPROX_SIMPLE,
     )?;
     let frame_area = (pre.width as f64) * (pre.height as f64);
-    let ink_of = |r: Rect| -> Result<f64> {
-        let area = (r.width as f64) * (r.height as f64);
-        Ok(core::count_non_zero(&Mat::roi(&ink, r)?)? as f64 / area.max(1.0))
-    };
+    let ink_of = |r: Rect| ink_fraction(&ink, r);
     // Only inked blobs of some size can be words; merging noise specks
     // would chain them into one frame-wide box.
     let mut words = Vec::new();
@@ -369,6 +366,12 @@ fn labels_of(
     Ok(out)
 }
 
+/// Fraction of `r` covered by ink.
+fn ink_fraction(ink: &impl MatTraitConst, r: Rect) -> Result<f64> {
+    let area = (r.width as f64) * (r.height as f64);
+    Ok(core::count_non_zero(&Mat::roi(ink, r)?)? as f64 / area.max(1.0))
+}
+
 /// Text boxes found without a plate that touch a plate box are words of
 /// that plate (dropped); those that touch each other are parts of one
 /// turned line of text, which the word rule (side by side, level) missed
@@ -396,13 +399,12 @@ fn absorb_loose(plates: Vec<LabelBox>, loose: Vec<LabelBox>, ink: &Mat) -> Resul
     }
     let mut out = plates;
     for r in joined {
-        let area = (r.width as f64 * r.height as f64).max(1.0);
         out.push(LabelBox {
             x: r.x,
             y: r.y,
             w: r.width,
             h: r.height,
-            ink: core::count_non_zero(&Mat::roi(ink, r)?)? as f64 / area,
+            ink: ink_fraction(ink, r)?,
         });
     }
     Ok(out)
@@ -553,8 +555,7 @@ fn plates_in_window(
         if plate_mean - dark_mean < PLATE_CONTRAST.max(0.1 * level) {
             continue;
         }
-        let ink_inside = core::count_non_zero(&Mat::roi(&ink_window, r)?)? as f64;
-        if ink_inside < params.label_min_ink * box_area {
+        if ink_fraction(&ink_window, r)? < params.label_min_ink {
             continue;
         }
         let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);

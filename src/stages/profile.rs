@@ -53,7 +53,7 @@ impl EdgeProfile {
 /// sets, lines along faint seabed grooves 0.4 to 1.0.
 pub const MIN_STEP: f64 = 2.5;
 
-/// Samples the grey image along `segment` every `spacing` px: a band within
+/// Samples the grey image along `segment` every pixel: a band within
 /// `core` px of the line and two bands `near..far` px away on either side.
 pub fn edge_profile(
     grey: &Mat,

@@ -83,11 +83,7 @@ pub fn reference_line(
     camera: &Camera,
     family_tol_deg: f64,
 ) -> Option<ClassifiedLine> {
-    let candidates: Vec<&ClassifiedLine> = lines
-        .iter()
-        .filter(|l| l.class.is_horizontal())
-        .filter(|l| min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m))
-        .collect();
+    let candidates = reference_candidates(lines, min_length);
     // The side is chosen among the long candidates: a short straight bit
     // (plate edge, text, texture) that happens to be level must not pick it.
     let longest = candidates
@@ -110,6 +106,20 @@ pub fn reference_line(
         .filter(|l| (camera.psi_deg(l.line()) - psi).abs() <= family_tol_deg)
         .max_by(|a, b| a.segment.length().total_cmp(&b.segment.length()))
         .map(|l| **l)
+}
+
+/// The lines that may be the reference edge: near-horizontal (classes
+/// 1-3) and, with `min_length`, refined with an edge run at least that
+/// long (px).
+pub fn reference_candidates(
+    lines: &[ClassifiedLine],
+    min_length: Option<f64>,
+) -> Vec<&ClassifiedLine> {
+    lines
+        .iter()
+        .filter(|l| l.class.is_horizontal())
+        .filter(|l| min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m))
+        .collect()
 }
 
 pub fn estimate_rotation(

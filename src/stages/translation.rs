@@ -115,15 +115,11 @@ pub fn open_end_side(
     let at_border = |p: Point| {
         p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
     };
-    let open = |p: Point, moved: bool, seen: bool| {
-        if at_border(p) {
-            !moved
-        } else {
-            !seen
-        }
-    };
-    let start_open = open(edge.start, extended.start != edge.start, cornered.0);
-    let end_open = open(edge.end, extended.end != edge.end, cornered.1);
+    // At the border an end is open unless moved to a corner beyond it;
+    // inside, unless a corner line meets it.
+    let is_open = |p: Point, moved: bool, seen: bool| if at_border(p) { !moved } else { !seen };
+    let start_open = is_open(edge.start, extended.start != edge.start, cornered.0);
+    let end_open = is_open(edge.end, extended.end != edge.end, cornered.1);
     let (open, closed) = match (start_open, end_open) {
         (true, false) => (extended.start, extended.end),
         (false, true) => (extended.end, extended.start),
