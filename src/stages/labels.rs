@@ -489,28 +489,13 @@ fn plates_in_window(
         255.0,
         imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
     )?;
-    let mut dark = Mat::default();
-    core::bitwise_not_def(&bright, &mut dark)?;
-    let dark_mean = core::mean(&sub, &dark)?[0];
-    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
-    let n = imgproc::connected_components_with_stats(
-        &bright,
-        &mut labels,
-        &mut stats,
-        &mut centroids,
-        4,
-        core::CV_32S,
-    )?;
+    let parts = super::components::components(&bright, 4, Some(&sub))?;
+    // The background of the labelling is Otsu's dark class.
+    let dark_mean = parts.list[0].mean();
     let ink_window = Mat::roi(ink, window)?;
     let mut found = Vec::new();
-    for i in 1..n {
-        let stat = |k: i32| stats.at_2d::<i32>(i, k).map(|v| *v);
-        let r = Rect::new(
-            stat(imgproc::CC_STAT_LEFT)?,
-            stat(imgproc::CC_STAT_TOP)?,
-            stat(imgproc::CC_STAT_WIDTH)?,
-            stat(imgproc::CC_STAT_HEIGHT)?,
-        );
+    for (i, part) in parts.list.iter().enumerate().skip(1) {
+        let r = part.rect();
         // A component reaching the window's edge continues beyond it: a
         // light surface, not a plate. At the frame's edge the frame cuts
         // the plate, which is still one.
@@ -531,7 +516,7 @@ fn plates_in_window(
         if !(inside_x && inside_y) || frame_sides > 1 {
             continue;
         }
-        let area = stat(imgproc::CC_STAT_AREA)? as f64;
+        let area = part.area as f64;
         let box_area = (r.width as f64) * (r.height as f64);
         // Plates are compact (a plate turned 45 deg fills a third of its
         // box): a thin or ragged component is a beam edge or texture that
@@ -544,15 +529,7 @@ fn plates_in_window(
         if box_area <= 0.0 || area < 0.25 * box_area || shared < 0.2 * word_area {
             continue;
         }
-        let mut component = Mat::default();
-        core::compare(
-            &labels,
-            &Scalar::all(i as f64),
-            &mut component,
-            core::CMP_EQ,
-        )?;
-        let plate_mean = core::mean(&sub, &component)?[0];
-        if plate_mean - dark_mean < PLATE_CONTRAST.max(0.1 * level) {
+        if part.mean() - dark_mean < PLATE_CONTRAST.max(0.1 * level) {
             continue;
         }
         if ink_fraction(&ink_window, r)? < params.label_min_ink {
@@ -562,6 +539,13 @@ fn plates_in_window(
         if letters_in(ink, plate)? < MIN_PLATE_LETTERS {
             continue;
         }
+        let mut component = Mat::default();
+        core::compare(
+            &parts.labels,
+            &Scalar::all(i as f64),
+            &mut component,
+            core::CMP_EQ,
+        )?;
         if !plate_shape(&component)?.is_plate(params.label_min_aspect) {
             continue;
         }
@@ -660,22 +644,8 @@ const MIN_PLATE_LETTERS: usize = 2;
 /// Separate ink strokes of a few pixels or more in `r`.
 fn letters_in(ink: &Mat, r: Rect) -> Result<usize> {
     let roi = Mat::roi(ink, r)?.try_clone()?;
-    let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
-    let n = imgproc::connected_components_with_stats(
-        &roi,
-        &mut labels,
-        &mut stats,
-        &mut centroids,
-        8,
-        core::CV_32S,
-    )?;
-    let mut letters = 0;
-    for i in 1..n {
-        if *stats.at_2d::<i32>(i, imgproc::CC_STAT_AREA)? >= 4 {
-            letters += 1;
-        }
-    }
-    Ok(letters)
+    let strokes = super::components::components(&roi, 8, None)?;
+    Ok(strokes.list.iter().skip(1).filter(|c| c.area >= 4).count())
 }
 
 /// Unions boxes that overlap by more than half of the smaller one: the

@@ -2,6 +2,7 @@
 //! input and output and its own tests.
 
 pub mod classify;
+pub mod components;
 pub mod edges;
 pub mod filters;
 pub mod hough;
