@@ -276,6 +276,7 @@ impl Params {
             scale: k,
             mask_dilate: px(self.mask_dilate_px),
             border: (self.border_px * k).round() as i32,
+            label_border: (LABEL_BORDER_PX * k).round().max(1.0) as i32,
             blur: odd(self.blur_px),
             edge_min_extent: (self.edge_min_extent_px * k).round() as i32,
             hough_votes: px(self.hough_votes),
@@ -292,6 +293,12 @@ impl Params {
     }
 }
 
+/// Masked frame border of the label stage, px at 720 rows: the lines'
+/// 10 px border erased the text of plates cut by the frame's edge (the far
+/// plate at the top of the view), often all of it that shows; the closing
+/// needs no more than a pixel or two of margin.
+pub const LABEL_BORDER_PX: f64 = 2.0;
+
 /// Pixel sizes resolved for one frame size.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameParams {
@@ -300,6 +307,9 @@ pub struct FrameParams {
     pub scale: f64,
     pub mask_dilate: i32,
     pub border: i32,
+    /// The label stage's masked border (departure; the thesis masks
+    /// `border` there too).
+    pub label_border: i32,
     pub blur: i32,
     pub edge_min_extent: i32,
     pub hough_votes: i32,

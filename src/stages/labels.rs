@@ -111,7 +111,12 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
         Mat::roi(&strokes, inner)?.copy_to(&mut dst)?;
     }
     let mut mask = super::filters::dilate_square(&text, fp.overlay_dilate)?;
-    paint_border(&mut mask, fp.border)?;
+    let border = if params.thesis_method {
+        fp.border
+    } else {
+        fp.label_border
+    };
+    paint_border(&mut mask, border)?;
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;
     Ok(keep)
@@ -270,7 +275,6 @@ fn labels_of(
     };
     let mut blobs = Mat::default();
     core::bitwise_and_def(&otsu, keep_mask, &mut blobs)?;
-
     let mut contours: Vector<Vector<Point>> = Vector::new();
     imgproc::find_contours_def(
         &blobs,
@@ -296,7 +300,7 @@ fn labels_of(
     } else {
         // Departure: the box is the plate, found around its text; where no
         // plate stands out (text on a large light surface), the text box.
-        let (plates, loose) = grow_plates(&closed, &ink, &words, params, fp)?;
+        let (plates, loose) = grow_plates(&closed, keep_mask, &ink, &words, params, fp)?;
         for r in merge_overlapping(plates) {
             let area = (r.width as f64) * (r.height as f64);
             if area < params.label_min_area * frame_area
@@ -419,6 +423,7 @@ fn absorb_loose(plates: Vec<LabelBox>, loose: Vec<LabelBox>, ink: &Mat) -> Resul
 /// returned as they are.
 fn grow_plates(
     closed: &Mat,
+    keep_mask: &Mat,
     ink: &Mat,
     words: &[Rect],
     params: &Params,
@@ -439,29 +444,60 @@ fn grow_plates(
     )?;
     let mut opened = Mat::default();
     imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
-    for &word in words {
-        // A word inside a plate already found is that plate's.
-        if plates.iter().any(|p| {
-            p.x <= word.x
-                && p.y <= word.y
-                && p.x + p.width >= word.x + word.width
-                && p.y + p.height >= word.y + word.height
-        }) {
-            continue;
-        }
+    let window_of = |word: Rect| {
         let margin = word.width.max(word.height) / 2 + fp.label_close;
         let x0 = (word.x - margin).max(0);
         let y0 = (word.y - margin).max(0);
         let x1 = (word.x + word.width + margin).min(w);
         let y1 = (word.y + word.height + margin).min(h);
-        let window = Rect::new(x0, y0, x1 - x0, y1 - y0);
-        let found = plates_in_window(&opened, ink, window, word, params)?;
+        Rect::new(x0, y0, x1 - x0, y1 - y0)
+    };
+    let within = |p: &Rect, word: &Rect| {
+        p.x <= word.x
+            && p.y <= word.y
+            && p.x + p.width >= word.x + word.width
+            && p.y + p.height >= word.y + word.height
+    };
+    let mut unplated = Vec::new();
+    for &word in words {
+        // A word inside a plate already found is that plate's.
+        if plates.iter().any(|p| within(p, &word)) {
+            continue;
+        }
+        let found = plates_in_window(&opened, ink, window_of(word), word, params, None)?;
         if found.is_empty() {
-            loose.push(word);
+            unplated.push(word);
         } else {
             plates.extend(found);
         }
     }
+    // The second split, on whole lines of text: a plate is larger than
+    // the window of one of its words.
+    let seeded = Seeded { keep: keep_mask };
+    let mut seeded_plates = Vec::new();
+    for line in merge_words(unplated.clone()) {
+        if plates.iter().any(|p| within(p, &line)) {
+            continue;
+        }
+        seeded_plates.extend(plates_in_window(
+            &opened,
+            ink,
+            window_of(line),
+            line,
+            params,
+            Some(seeded),
+        )?);
+    }
+    for word in unplated {
+        let plated = plates
+            .iter()
+            .chain(&seeded_plates)
+            .any(|p| within(p, &word));
+        if !plated {
+            loose.push(word);
+        }
+    }
+    plates.extend(seeded_plates);
     Ok((plates, loose))
 }
 
@@ -471,27 +507,105 @@ fn grow_plates(
 /// finds; the TRANSDEC pool frames' false labels did not rise (28 of 234).
 const PLATE_CONTRAST: f64 = 3.0;
 
+/// The second way to split a word's window into plate and surface
+/// (departure): halfway between the plate's level under the word and the
+/// surface's around it, masked pixels (overlay text, the frame border) left
+/// out. Otsu's split goes to whatever is brightest in the window, overlay
+/// text, water beyond the module, a beam, and leaves a hazy plate or one
+/// cut by the frame in the dark class with its surface.
+#[derive(Clone, Copy)]
+struct Seeded<'a> {
+    keep: &'a Mat,
+}
+
+/// The `q` quantile of the values of `img` where `mask` is set and
+/// `inside(x, y)` holds; `None` with too few such pixels to tell.
+fn masked_quantile(
+    img: &Mat,
+    mask: &Mat,
+    q: f64,
+    inside: impl Fn(i32, i32) -> bool,
+) -> Result<Option<f64>> {
+    let mut hist = [0u64; 256];
+    for y in 0..img.rows() {
+        let (row, keep) = (img.at_row::<u8>(y)?, mask.at_row::<u8>(y)?);
+        for (x, (v, k)) in row.iter().zip(keep).enumerate() {
+            if *k != 0 && inside(x as i32, y) {
+                hist[*v as usize] += 1;
+            }
+        }
+    }
+    let total: u64 = hist.iter().sum();
+    if total < 16 {
+        return Ok(None);
+    }
+    let target = (q * total as f64) as u64;
+    let mut acc = 0;
+    for (i, n) in hist.iter().enumerate() {
+        acc += n;
+        if acc > target {
+            return Ok(Some(i as f64));
+        }
+    }
+    Ok(Some(255.0))
+}
+
 fn plates_in_window(
     opened: &Mat,
     ink: &Mat,
     window: Rect,
     word: Rect,
     params: &Params,
+    seeded: Option<Seeded>,
 ) -> Result<Vec<Rect>> {
     let (frame_w, frame_h) = (opened.cols(), opened.rows());
     let sub = Mat::roi(opened, window)?.try_clone()?;
     let word_area = (word.width as f64) * (word.height as f64);
     let mut bright = Mat::default();
-    let level = imgproc::threshold(
-        &sub,
-        &mut bright,
-        0.0,
-        255.0,
-        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
-    )?;
+    let (level, masked_dark_mean) = match seeded {
+        None => {
+            let level = imgproc::threshold(
+                &sub,
+                &mut bright,
+                0.0,
+                255.0,
+                imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+            )?;
+            (level, None)
+        }
+        Some(seed) => {
+            let keep = Mat::roi(seed.keep, window)?.try_clone()?;
+            let w = Rect::new(
+                word.x - window.x,
+                word.y - window.y,
+                word.width,
+                word.height,
+            );
+            let in_word =
+                |x: i32, y: i32| x >= w.x && y >= w.y && x < w.x + w.width && y < w.y + w.height;
+            let plate = masked_quantile(&sub, &keep, 0.5, in_word)?;
+            let surface = masked_quantile(&sub, &keep, 0.5, |x, y| !in_word(x, y))?;
+            let (Some(plate), Some(surface)) = (plate, surface) else {
+                return Ok(Vec::new());
+            };
+            if plate - surface < PLATE_CONTRAST {
+                return Ok(Vec::new());
+            }
+            let level = 0.5 * (plate + surface);
+            // The mask only steers the levels: marine snow in the overlay
+            // bands is masked as overlay strokes, in holes that would cut
+            // a plate apart.
+            imgproc::threshold(&sub, &mut bright, level, 255.0, imgproc::THRESH_BINARY)?;
+            let mut dark = Mat::default();
+            core::bitwise_not_def(&bright, &mut dark)?;
+            let mut kept_dark = Mat::default();
+            core::bitwise_and_def(&dark, &keep, &mut kept_dark)?;
+            (level, Some(core::mean(&sub, &kept_dark)?[0]))
+        }
+    };
     let parts = super::components::components(&bright, 4, Some(&sub))?;
-    // The background of the labelling is Otsu's dark class.
-    let dark_mean = parts.list[0].mean();
+    // The background of the labelling is the dark class.
+    let dark_mean = masked_dark_mean.unwrap_or(parts.list[0].mean());
     let ink_window = Mat::roi(ink, window)?;
     let mut found = Vec::new();
     for (i, part) in parts.list.iter().enumerate().skip(1) {
@@ -750,6 +864,74 @@ mod tests {
         let fp = params.for_frame(pre.width, pre.height);
         let keep = overlay_mask(&pre, &params, &fp).unwrap();
         detect_labels(&pre, &keep, &params, &fp).unwrap()
+    }
+
+    /// IoU of a found box with a true one.
+    fn iou(b: &LabelBox, t: Rect) -> f64 {
+        let ix = ((b.x + b.w).min(t.x + t.width) - b.x.max(t.x)).max(0);
+        let iy = ((b.y + b.h).min(t.y + t.height) - b.y.max(t.y)).max(0);
+        let inter = (ix * iy) as f64;
+        inter / ((b.w * b.h + t.width * t.height) as f64 - inter)
+    }
+
+    #[test]
+    fn dim_plate_cut_by_the_frame_beside_overlay_text_is_found() {
+        // The far plate at the top of the view: dim, cut by the frame's
+        // top edge, white overlay text beside it in the same window (Otsu
+        // takes the text for the bright class).
+        let (w, h) = (640, 360);
+        let mut img = Mat::new_rows_cols_with_default(
+            h,
+            w,
+            core::CV_8UC3,
+            Scalar::new(30.0, 28.0, 12.0, 0.0),
+        )
+        .unwrap();
+        let plate = Rect::new(195, 0, 180, 28);
+        imgproc::rectangle(
+            &mut img,
+            plate,
+            Scalar::new(12.0, 52.0, 46.0, 0.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        // The overlay ends a few px short of the plate.
+        let mut baseline = 0;
+        let overlay = imgproc::get_text_size(
+            "HDG 066",
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.8,
+            2,
+            &mut baseline,
+        )
+        .unwrap();
+        let overlay_x = plate.x - 6 - overlay.width;
+        for (text, at, colour, thickness) in [
+            (
+                "CV-567",
+                Point::new(230, 20),
+                Scalar::new(4.0, 16.0, 14.0, 0.0),
+                2,
+            ),
+            ("HDG 066", Point::new(overlay_x, 24), Scalar::all(250.0), 2),
+        ] {
+            imgproc::put_text(
+                &mut img,
+                text,
+                at,
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                0.8,
+                colour,
+                thickness,
+                imgproc::LINE_AA,
+                false,
+            )
+            .unwrap();
+        }
+        let found = run(&img);
+        assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
     }
 
     #[test]
