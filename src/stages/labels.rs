@@ -650,7 +650,16 @@ fn plates_in_window(
             continue;
         }
         let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
-        if letters_in(ink, plate)? < MIN_PLATE_LETTERS {
+        // Cut by the frame, part of the outline is the frame's: the text
+        // must vouch for it as for a text box without a plate (dark
+        // patches at the edge of real pool frames have two or three
+        // strokes, the far plate cut at the top of the view 7 to 15).
+        let letters = if frame_sides > 0 {
+            MIN_LETTERS
+        } else {
+            MIN_PLATE_LETTERS
+        };
+        if letters_in(ink, plate)? < letters {
             continue;
         }
         let mut component = Mat::default();
