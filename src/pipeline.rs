@@ -1,6 +1,6 @@
 //! The per-frame pipeline: chains the stages and yields one analysis.
 
-use crate::geometry::{Camera, PixelScale, Point};
+use crate::geometry::{Camera, Line, PixelScale, Point};
 use crate::params::Params;
 use crate::stages::classify::classify;
 use crate::stages::edges::edge_map;
@@ -10,7 +10,7 @@ use crate::stages::labels::{detect_labels, overlay_mask, LabelBox};
 use crate::stages::merge::{merge_duplicates, MergeTolerance};
 use crate::stages::preprocess::{preprocess, to_bgr8};
 use crate::stages::profile::edge_profile;
-use crate::stages::refine::{refine, RefineConfig, Segment};
+use crate::stages::refine::{distinct, refine, RefineConfig, Segment};
 use crate::stages::rotation::{
     estimate_rotation, maneuver, reference_candidates, reference_line, ClassifiedLine, Maneuver,
     Rotation,
@@ -20,7 +20,8 @@ use crate::stages::translation::{
     beam_extent, corner_at, estimate_translation, extend_to_corners, open_end_side, Translation,
 };
 use crate::stages::vanishing::{
-    least_squares_intersection, vertical_vanishing_point, AnchoredLine,
+    least_squares_intersection, refine_vertical_vanishing_point, vertical_vanishing_point,
+    AnchoredLine,
 };
 use anyhow::Result;
 use opencv::core::{Mat, Size};
@@ -369,19 +370,52 @@ impl Pipeline {
         let rotation = reference_line(&surface_edges, min_length, &camera, 3.0)
             .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
         let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
+        let anchored = |s: &Segment| AnchoredLine {
+            line: s.line,
+            anchor: s.midpoint(),
+            weight: s.length().max(1.0),
+        };
         let verticals: Vec<AnchoredLine> = lines
             .iter()
             .filter(|l| l.class.is_vertical())
-            .map(|l| AnchoredLine {
-                line: *l.line(),
-                anchor: l.segment.midpoint(),
-                weight: l.segment.length().max(1.0),
-            })
+            .map(|l| anchored(&l.segment))
             .collect();
         let vanishing_point = if p.thesis_method {
             least_squares_intersection(verticals.iter().map(|v| &v.line))
         } else {
-            vertical_vanishing_point(&verticals, &camera)
+            vertical_vanishing_point(&verticals, &camera).map(|vp| {
+                if !p.refine_lines {
+                    return vp;
+                }
+                // Departure: the point is refined on every near-vertical
+                // Hough line, each fitted to its own edge, not only the
+                // merged groups: merging (within 40 px and 0.25 rad) keeps
+                // one line of each bundle of converging verticals, and the
+                // bundles fix the point. The merged lines still choose the
+                // family (unmerged, the receding top edges outnumber the
+                // verticals in a view down onto the module).
+                let is_vertical = |l: &Line| classify(l).map_or(false, |c| c.is_vertical());
+                let refined: Vec<Segment> = hough
+                    .iter()
+                    .filter(|v| is_vertical(&v.line))
+                    .map(|v| {
+                        refine(
+                            &v.line,
+                            &edge_points,
+                            &refine_cfg,
+                            w as f64,
+                            h as f64,
+                            &observed,
+                        )
+                    })
+                    .filter(|s| s.support > 0 && is_vertical(&s.line))
+                    .collect();
+                let all: Vec<AnchoredLine> = distinct(refined, 0.5f64.to_radians(), 2.0)
+                    .iter()
+                    .map(anchored)
+                    .collect();
+                refine_vertical_vanishing_point(vp, &all, &camera)
+            })
         };
         let translation = rotation
             .as_ref()

@@ -139,10 +139,12 @@ fn york_urban_photographs_analyse_cleanly() {
         "VP found in only {} images",
         errors.len()
     );
-    // Regression gate: 1.68 deg when set (the spherical estimator); about
-    // 1.4 deg is the best these lines allow (the fit started at the truth).
+    // Regression gate: 1.68 deg when set (the spherical estimator), 2.09
+    // after the line mask kept beams, 1.88 with the point refined on every
+    // vertical Hough line fitted to its edge; about 1.4 deg is the best these lines
+    // allow (the fit started at the truth).
     assert!(
-        median <= 2.2,
-        "median vertical VP error {median:.2} deg > 2.2"
+        median <= 2.0,
+        "median vertical VP error {median:.2} deg > 2.0"
     );
 }

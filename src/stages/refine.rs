@@ -190,6 +190,31 @@ pub fn refine(
     }
 }
 
+/// Segments that are not the same edge found twice: strongest first, a
+/// segment is dropped where a kept one lies within `max_angle_rad` of its
+/// direction and within `max_offset_px` of its midpoint. Neighbouring Hough
+/// lines of one edge refine onto it to within a fraction of Hough's 1
+/// degree and 1 px bins.
+pub fn distinct(
+    mut segments: Vec<Segment>,
+    max_angle_rad: f64,
+    max_offset_px: f64,
+) -> Vec<Segment> {
+    segments.sort_by(|a, b| b.support.cmp(&a.support));
+    let mut kept: Vec<Segment> = Vec::new();
+    for s in segments {
+        let m = s.midpoint();
+        let duplicate = kept.iter().any(|k| {
+            orientation_difference(k.line.orientation(), s.line.orientation()) < max_angle_rad
+                && k.line.signed_distance(m).abs() < max_offset_px
+        });
+        if !duplicate {
+            kept.push(s);
+        }
+    }
+    kept
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -200,6 +225,28 @@ mod tests {
         min_support: 20,
         max_turn_rad: 0.1,
     };
+
+    #[test]
+    fn distinct_drops_the_same_edge_found_twice_and_keeps_neighbours() {
+        let seg = |a: (f64, f64), b: (f64, f64), support: usize| {
+            let (a, b) = (Point::new(a.0, a.1), Point::new(b.0, b.1));
+            Segment {
+                line: Line::through(a, b),
+                start: a,
+                end: b,
+                support,
+            }
+        };
+        let strong = seg((100.0, 0.0), (110.0, 400.0), 300);
+        // The same edge, 0.1 deg and half a pixel off: a duplicate.
+        let twin = seg((100.5, 0.0), (111.2, 400.0), 200);
+        // A parallel edge 6 px away and one 3 deg off through the same
+        // midpoint: other edges.
+        let beside = seg((106.0, 0.0), (116.0, 400.0), 250);
+        let turned = seg((115.5, 0.0), (94.5, 400.0), 100);
+        let kept = distinct(vec![twin, beside, strong, turned], 0.5f64.to_radians(), 2.0);
+        assert_eq!(kept, vec![strong, beside, turned]);
+    }
 
     #[test]
     fn fit_recovers_exact_angle_from_quantised_hough_line() {

@@ -375,9 +375,70 @@ pub fn vertical_vanishing_point(lines: &[AnchoredLine], camera: &Camera) -> Opti
     )
 }
 
+/// The vertical vanishing point `start`, refined (re-weighted least
+/// squares at the agreement tolerance, as [`vertical_vanishing_point`]'s
+/// last step) on `lines`: more segments of the family `start` belongs to
+/// fix it more precisely, and segments of other families (receding top
+/// edges meet on the horizon) carry no weight that far from their point.
+/// `start` itself where the refinement fails or moves by more than twice
+/// the tolerance (it then left the family).
+pub fn refine_vertical_vanishing_point(
+    start: Point,
+    lines: &[AnchoredLine],
+    camera: &Camera,
+) -> Point {
+    let sphere = Sphere {
+        cx: camera.cx,
+        cy: camera.cy,
+        f: camera.f,
+    };
+    let tol = VERTICAL_TOL_DEG.to_radians();
+    let arcs: Vec<Arc> = lines.iter().filter_map(|l| Arc::new(l, &sphere)).collect();
+    let refined = unit(sphere.ray(start)).and_then(|d0| {
+        let d = refine(&arcs, d0, tol)?;
+        (norm(cross(d, d0)) <= (2.0 * tol).sin())
+            .then(|| sphere.project(d))
+            .flatten()
+    });
+    refined.unwrap_or(start)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refinement_moves_to_the_family_and_not_to_another() {
+        let camera = Camera::from_hfov(640, 480, 60.0, 45.0);
+        let vp = Point::new(330.0, 900.0);
+        let through = |x: f64, to: Point| {
+            let a = Point::new(x, 0.0);
+            AnchoredLine {
+                line: Line::through(a, to),
+                anchor: a.midpoint(to),
+                weight: 200.0,
+            }
+        };
+        let family: Vec<AnchoredLine> = [40.0, 150.0, 260.0, 420.0, 560.0]
+            .iter()
+            .map(|x| through(*x, vp))
+            .collect();
+        // A start 1 deg or so off the point is pulled onto it.
+        let near = refine_vertical_vanishing_point(Point::new(318.0, 880.0), &family, &camera);
+        assert!(
+            (near.x - vp.x).abs() < 0.5 && (near.y - vp.y).abs() < 0.5,
+            "{near:?}"
+        );
+        // Receding edges meeting far above do not drag a start below to them.
+        let horizon = Point::new(320.0, -2000.0);
+        let receding: Vec<AnchoredLine> = [100.0, 200.0, 300.0, 450.0, 600.0, 620.0]
+            .iter()
+            .map(|x| through(*x, horizon))
+            .collect();
+        let start = Point::new(330.0, 900.0);
+        let kept = refine_vertical_vanishing_point(start, &receding, &camera);
+        assert_eq!(kept, start);
+    }
 
     #[test]
     fn lines_through_a_point_meet_there() {
