@@ -17,7 +17,8 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{
-    beam_extent, corner_at, estimate_translation, extend_to_corners, open_end_side, Translation,
+    beam_extent, corner_at, estimate_translation, extend_faded_ends, extend_to_corners,
+    open_end_side, Translation,
 };
 use crate::stages::vanishing::{
     least_squares_intersection, refine_vertical_vanishing_point, vertical_vanishing_point,
@@ -503,13 +504,18 @@ fn translation_of(
     );
     let edge = extend_to_corners(&visible, &verticals, frame.0, frame.1, margin);
     let cornered = |end: Point| corner_at(end, &vertical_runs, 0.03 * frame.0, 0.15 * frame.1);
-    let side = open_end_side(
-        &visible,
-        &edge,
-        frame,
-        margin,
-        (cornered(visible.start), cornered(visible.end)),
+    let corners = (cornered(visible.start), cornered(visible.end));
+    let at_border = |p: Point| {
+        p.x <= margin || p.y <= margin || p.x >= frame.0 - margin || p.y >= frame.1 - margin
+    };
+    let faded = (
+        !at_border(visible.start) && !corners.0,
+        !at_border(visible.end) && !corners.1,
     );
+    let (edge, reached) =
+        extend_faded_ends(&edge, &vertical_runs, frame, margin, 0.15 * frame.1, faded);
+    let corners = (corners.0 || reached.0, corners.1 || reached.1);
+    let side = open_end_side(&visible, &edge, frame, margin, corners);
     estimate_translation(&edge, camera, tolerance, height_m)
         .towards_open_end(side, &edge.line, camera, tolerance, height_m)
 }

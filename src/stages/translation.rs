@@ -129,6 +129,56 @@ pub fn open_end_side(
     (dx.abs() > 1.0).then_some(dx.signum())
 }
 
+/// Departure: an end of the reference inside the frame where no corner
+/// line meets it is where the edge's pixels faded (departure 29); the side
+/// still ends where the nearest near-vertical structure line beyond that
+/// end crosses the reference line, if that line reaches the crossing (an
+/// end within `along` px of it: a corner's vertical edge starts at the
+/// corner, a receding top edge at it) and the crossing lies in the frame
+/// (within `margin` px outside it). Returns the edge with such ends moved
+/// there, and which ends were moved.
+pub fn extend_faded_ends(
+    reference: &Segment,
+    verticals: &[Segment],
+    (width, height): (f64, f64),
+    margin: f64,
+    along: f64,
+    faded: (bool, bool),
+) -> (Segment, (bool, bool)) {
+    let line = reference.line;
+    let (t0, t1) = (line.along(reference.start), line.along(reference.end));
+    let outward = (t1 - t0).signum();
+    let inside = |p: Point| {
+        p.x >= -margin && p.y >= -margin && p.x <= width + margin && p.y <= height + margin
+    };
+    let beyond = |t_end: f64, out: f64| -> Option<f64> {
+        verticals
+            .iter()
+            .filter_map(|v| {
+                let p = intersection(&line, &v.line)?;
+                let near = |q: Point| (q.x - p.x).hypot(q.y - p.y);
+                (inside(p) && near(v.start).min(near(v.end)) <= along).then(|| line.along(p))
+            })
+            .filter(|t| (t - t_end) * out > 0.0)
+            .min_by(|a, b| (a - t_end).abs().total_cmp(&(b - t_end).abs()))
+    };
+    let mut out = *reference;
+    let mut moved = (false, false);
+    if faded.0 {
+        if let Some(t) = beyond(t0, -outward) {
+            out.start = line.point_at(t);
+            moved.0 = true;
+        }
+    }
+    if faded.1 {
+        if let Some(t) = beyond(t1, outward) {
+            out.end = line.point_at(t);
+            moved.1 = true;
+        }
+    }
+    (out, moved)
+}
+
 /// Whether a near-vertical structure line meets the reference edge at
 /// `end`: passes within `across` px of it and has an end within `along`
 /// px of it (a corner's vertical edge starts at the corner, or at the
@@ -296,6 +346,27 @@ mod tests {
             (out.end.y - 227.0).abs() < 0.5,
             "stays on the reference line"
         );
+    }
+
+    #[test]
+    fn faded_ends_reach_the_corner_lines_that_reach_the_edge() {
+        let frame = (960.0, 540.0);
+        // The edge's pixels show from 364 to 652 on row 186; the corners'
+        // vertical edges start at the edge near x = 172 and x = 955.
+        let seen = segment(Point::new(364.0, 186.0), Point::new(652.0, 186.0));
+        let left = segment(Point::new(175.0, 200.0), Point::new(230.0, 480.0));
+        let right = segment(Point::new(955.0, 195.0), Point::new(880.0, 350.0));
+        // A bar on the side face, its top far below the edge.
+        let bar = segment(Point::new(700.0, 330.0), Point::new(705.0, 530.0));
+        let (edge, moved) =
+            extend_faded_ends(&seen, &[left, right, bar], frame, 27.0, 81.0, (true, true));
+        assert_eq!(moved, (true, true));
+        assert!((edge.start.x - 172.3).abs() < 1.0, "{:?}", edge.start);
+        assert!((edge.end.x - 959.4).abs() < 1.0, "{:?}", edge.end);
+        // An end that is not faded stays; no reaching line beyond: stays.
+        let (edge, moved) = extend_faded_ends(&seen, &[bar], frame, 27.0, 81.0, (false, true));
+        assert_eq!(moved, (false, false));
+        assert_eq!(edge, seen);
     }
 
     #[test]
