@@ -115,9 +115,17 @@ pub fn open_end_side(
     let at_border = |p: Point| {
         p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
     };
-    // At the border an end is open unless moved to a corner beyond it;
-    // inside, unless a corner line meets it.
-    let is_open = |p: Point, moved: bool, seen: bool| if at_border(p) { !moved } else { !seen };
+    // At the border an end is open unless moved to a corner beyond it or
+    // a corner line meets it there (a corner just inside the border:
+    // the run stops short of the border either way); inside, unless a
+    // corner line meets it.
+    let is_open = |p: Point, moved: bool, seen: bool| {
+        if at_border(p) {
+            !moved && !seen
+        } else {
+            !seen
+        }
+    };
     let start_open = is_open(edge.start, extended.start != edge.start, cornered.0);
     let end_open = is_open(edge.end, extended.end != edge.end, cornered.1);
     let (open, closed) = match (start_open, end_open) {
@@ -407,6 +415,11 @@ mod tests {
         cornered.end = Point::new(1400.0, 400.0);
         assert_eq!(
             open_end_side(&across, &cornered, frame, 13.0, (false, false)),
+            Some(-1.0)
+        );
+        // Or with a corner line meeting the right end at the border.
+        assert_eq!(
+            open_end_side(&across, &across, frame, 13.0, (false, true)),
             Some(-1.0)
         );
         // A target clearly on the other side stays as measured.
