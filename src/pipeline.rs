@@ -18,7 +18,7 @@ use crate::stages::rotation::{
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{
     beam_extent, corner_at, estimate_translation, extend_faded_ends, extend_to_corners,
-    open_end_side, Translation,
+    open_end_side, Translation, CORNER_REACH,
 };
 use crate::stages::vanishing::{
     least_squares_intersection, refine_vertical_vanishing_point, vertical_vanishing_point,
@@ -491,7 +491,6 @@ fn translation_of(
             .collect()
     };
     let vertical_runs = segments_of(false);
-    let verticals: Vec<_> = vertical_runs.iter().map(|s| s.line).collect();
     // An edge run stops a little short of the masked border (the blur's
     // reach, the run's gap rule): an end this close to the border is where
     // the edge leaves the frame, not a corner.
@@ -502,8 +501,9 @@ fn translation_of(
         &segments_of(true),
         BEAM_GAP * h as f64,
     );
-    let edge = extend_to_corners(&visible, &verticals, frame.0, frame.1, margin);
-    let cornered = |end: Point| corner_at(end, &vertical_runs, 0.03 * frame.0, 0.15 * frame.1);
+    let edge = extend_to_corners(&visible, &vertical_runs, frame.0, frame.1, margin);
+    let cornered =
+        |end: Point| corner_at(end, &vertical_runs, 0.03 * frame.0, CORNER_REACH * frame.1);
     let corners = (cornered(visible.start), cornered(visible.end));
     let at_border = |p: Point| {
         p.x <= margin || p.y <= margin || p.x >= frame.0 - margin || p.y >= frame.1 - margin
@@ -512,8 +512,14 @@ fn translation_of(
         !at_border(visible.start) && !corners.0,
         !at_border(visible.end) && !corners.1,
     );
-    let (edge, reached) =
-        extend_faded_ends(&edge, &vertical_runs, frame, margin, 0.15 * frame.1, faded);
+    let (edge, reached) = extend_faded_ends(
+        &edge,
+        &vertical_runs,
+        frame,
+        margin,
+        CORNER_REACH * frame.1,
+        faded,
+    );
     let corners = (corners.0 || reached.0, corners.1 || reached.1);
     let side = open_end_side(&visible, &edge, frame, margin, corners);
     estimate_translation(&edge, camera, tolerance, height_m)

@@ -63,7 +63,7 @@ pub fn beam_extent(reference: &Segment, parallels: &[Segment], gap: f64) -> Segm
 /// thesis, which has no notion of the edge's extent.
 pub fn extend_to_corners(
     reference: &Segment,
-    verticals: &[Line],
+    verticals: &[Segment],
     width: f64,
     height: f64,
     margin: f64,
@@ -77,7 +77,20 @@ pub fn extend_to_corners(
     let beyond = |t_end: f64, outward: f64| -> Option<f64> {
         verticals
             .iter()
-            .filter_map(|v| intersection(&line, v))
+            .filter_map(|v| {
+                let p = intersection(&line, &v.line)?;
+                // Departure: a corner's line runs to the corner, so out of
+                // the frame towards it; a bar on the side face ends below
+                // the edge, its line crossing the edge's beyond the frame
+                // by chance.
+                let near = |q: Point| (q.x - p.x).hypot(q.y - p.y);
+                let nearest = if near(v.start) <= near(v.end) {
+                    v.start
+                } else {
+                    v.end
+                };
+                (at_border(nearest) || near(nearest) <= CORNER_REACH * height).then_some(p)
+            })
             .map(|p| line.along(p))
             .filter(|t| (t - t_end) * outward > 0.0 && (t - t_end).abs() < 1.5 * length)
             .min_by(|a, b| (a - t_end).abs().total_cmp(&(b - t_end).abs()))
@@ -186,6 +199,11 @@ pub fn extend_faded_ends(
     }
     (out, moved)
 }
+
+/// A corner line reaches the corner: its nearest end lies within this
+/// fraction of the frame height of it (the corner's vertical edge starts
+/// at the beam's lower edge just below it), or at the frame's border.
+pub const CORNER_REACH: f64 = 0.15;
 
 /// Whether a near-vertical structure line meets the reference edge at
 /// `end`: passes within `across` px of it and has an end within `along`
@@ -323,11 +341,19 @@ mod tests {
         // corner edge crosses it at x = -150, another line at x = 900 lies
         // inside the visible part and must not be taken.
         let seg = segment(Point::new(5.0, 400.0), Point::new(1000.0, 400.0));
-        let corner = Line::through(Point::new(-150.0, 400.0), Point::new(-100.0, 900.0));
-        let inside = Line::new(900.0, 0.0);
+        // The top surface's receding left edge, from the corner at x =
+        // -150 into the frame: its visible run starts at the border.
+        let corner = segment(Point::new(0.0, 175.0), Point::new(50.0, 100.0));
+        let inside = segment(Point::new(900.0, 300.0), Point::new(900.0, 600.0));
         let ext = extend_to_corners(&seg, &[corner, inside], 1280.0, 720.0, 13.0);
         assert!((ext.start.x + 150.0).abs() < 1e-6, "{:?}", ext.start);
         assert_eq!(ext.end, seg.end);
+        // A bar on the side face whose line crosses the edge's beyond the
+        // right border, its top 166 px below the crossing: not a corner.
+        let across = segment(Point::new(5.0, 400.0), Point::new(1275.0, 400.0));
+        let bar = segment(Point::new(1240.0, 560.0), Point::new(1200.0, 700.0));
+        let ext = extend_to_corners(&across, &[bar], 1280.0, 720.0, 13.0);
+        assert_eq!(ext, across);
         // An end inside the frame is the corner itself: unchanged.
         let inner = segment(Point::new(200.0, 400.0), Point::new(1000.0, 400.0));
         assert_eq!(
