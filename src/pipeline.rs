@@ -288,8 +288,14 @@ impl Pipeline {
             .iter()
             .filter_map(|m| {
                 let segment = if p.refine_lines {
-                    // Refine from the mean first (the thesis's line), and from
-                    // the strongest member when the mean lies between edges.
+                    // Refine from the mean (the thesis's line), and from the
+                    // strongest member when the mean lies between edges;
+                    // a near-horizontal group (a reference candidate, whose
+                    // extent is the lateral target) keeps the longer of the
+                    // two runs: it can hold both edges of a beam and a
+                    // broken line between them, where the mean finds a
+                    // short run of that line and the member its whole edge.
+                    let horizontal = classify(&m.line).map_or(false, |c| c.is_horizontal());
                     let s = refine(
                         &m.line,
                         &edge_points,
@@ -298,15 +304,20 @@ impl Pipeline {
                         h as f64,
                         &observed,
                     );
-                    if s.support == 0 && m.members > 1 {
-                        refine(
+                    if m.members > 1 && (s.support == 0 || horizontal) {
+                        let t = refine(
                             &m.seed,
                             &edge_points,
                             &refine_cfg,
                             w as f64,
                             h as f64,
                             &observed,
-                        )
+                        );
+                        if t.support > s.support {
+                            t
+                        } else {
+                            s
+                        }
                     } else {
                         s
                     }
