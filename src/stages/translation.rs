@@ -83,13 +83,8 @@ pub fn extend_to_corners(
                 // the frame towards it; a bar on the side face ends below
                 // the edge, its line crossing the edge's beyond the frame
                 // by chance.
-                let near = |q: Point| (q.x - p.x).hypot(q.y - p.y);
-                let nearest = if near(v.start) <= near(v.end) {
-                    v.start
-                } else {
-                    v.end
-                };
-                (at_border(nearest) || near(nearest) <= CORNER_REACH * height).then_some(p)
+                let (nearest, distance) = nearest_end(v, p);
+                (at_border(nearest) || distance <= CORNER_REACH * height).then_some(p)
             })
             .map(|p| line.along(p))
             .filter(|t| (t - t_end) * outward > 0.0 && (t - t_end).abs() < 1.5 * length)
@@ -177,8 +172,7 @@ pub fn extend_faded_ends(
             .iter()
             .filter_map(|v| {
                 let p = intersection(&line, &v.line)?;
-                let near = |q: Point| (q.x - p.x).hypot(q.y - p.y);
-                (inside(p) && near(v.start).min(near(v.end)) <= along).then(|| line.along(p))
+                (inside(p) && nearest_end(v, p).1 <= along).then(|| line.along(p))
             })
             .filter(|t| (t - t_end) * out > 0.0)
             .min_by(|a, b| (a - t_end).abs().total_cmp(&(b - t_end).abs()))
@@ -200,6 +194,16 @@ pub fn extend_faded_ends(
     (out, moved)
 }
 
+/// The end of `v` nearest to `p`, and its distance from `p`.
+fn nearest_end(v: &Segment, p: Point) -> (Point, f64) {
+    let near = |q: Point| (q.x - p.x).hypot(q.y - p.y);
+    if near(v.start) <= near(v.end) {
+        (v.start, near(v.start))
+    } else {
+        (v.end, near(v.end))
+    }
+}
+
 /// A corner line reaches the corner: its nearest end lies within this
 /// fraction of the frame height of it (the corner's vertical edge starts
 /// at the beam's lower edge just below it), or at the frame's border.
@@ -210,10 +214,9 @@ pub const CORNER_REACH: f64 = 0.15;
 /// px of it (a corner's vertical edge starts at the corner, or at the
 /// beam's lower edge just below it).
 pub fn corner_at(end: Point, verticals: &[Segment], across: f64, along: f64) -> bool {
-    verticals.iter().any(|v| {
-        let near = |q: Point| (q.x - end.x).hypot(q.y - end.y);
-        v.line.signed_distance(end).abs() <= across && near(v.start).min(near(v.end)) <= along
-    })
+    verticals
+        .iter()
+        .any(|v| v.line.signed_distance(end).abs() <= across && nearest_end(v, end).1 <= along)
 }
 
 /// With one end of the side out of view, the target is put at least this
