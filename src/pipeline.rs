@@ -410,6 +410,7 @@ impl Pipeline {
                 let refined: Vec<Segment> = hough
                     .iter()
                     .filter(|v| is_vertical(&v.line))
+                    .take(VP_REFINE_LINES)
                     .map(|v| {
                         refine(
                             &v.line,
@@ -536,6 +537,14 @@ fn translation_of(
     estimate_translation(&edge, camera, tolerance, height_m)
         .towards_open_end(side, &edge.line, camera, tolerance, height_m)
 }
+
+/// The vanishing point is refined on at most this many near-vertical
+/// Hough lines, the strongest (Hough orders them by votes): the weak ones
+/// add noise within the agreement tolerance and cost a refinement each.
+/// York Urban median error with all of them 1.88 deg, the strongest 128
+/// 1.88, 64 1.59, 32 1.46 (75th percentile 3.75, 3.75, 3.67, 3.90); the
+/// rendered sets' vertical points unchanged by any of these.
+const VP_REFINE_LINES: usize = 64;
 
 /// The widest gap between a beam's two edges, as a fraction of the frame
 /// height (a 0.2 m beam at 1.5 m range and 60 deg field of view, 720 rows:

@@ -140,11 +140,10 @@ fn york_urban_photographs_analyse_cleanly() {
         errors.len()
     );
     // Regression gate: 1.68 deg when set (the spherical estimator), 2.09
-    // after the line mask kept beams, 1.88 with the point refined on every
-    // vertical Hough line fitted to its edge; about 1.4 deg is the best these lines
-    // allow (the fit started at the truth).
+    // after the line mask kept beams, 1.59 with the point refined on the
+    // strongest 64 vertical Hough lines, each fitted to its edge.
     assert!(
-        median <= 2.0,
-        "median vertical VP error {median:.2} deg > 2.0"
+        median <= 1.8,
+        "median vertical VP error {median:.2} deg > 1.8"
     );
 }
