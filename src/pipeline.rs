@@ -517,20 +517,13 @@ fn translation_of(
     let cornered =
         |end: Point| corner_at(end, &vertical_runs, 0.03 * frame.0, CORNER_REACH * frame.1);
     let corners = (cornered(visible.start), cornered(visible.end));
-    let at_border = |p: Point| {
-        p.x <= margin || p.y <= margin || p.x >= frame.0 - margin || p.y >= frame.1 - margin
-    };
-    let faded = (
-        !at_border(visible.start) && !corners.0,
-        !at_border(visible.end) && !corners.1,
-    );
     let (edge, reached) = extend_faded_ends(
         &edge,
         &vertical_runs,
         frame,
         margin,
         CORNER_REACH * frame.1,
-        faded,
+        corners,
     );
     let corners = (corners.0 || reached.0, corners.1 || reached.1);
     let side = open_end_side(&visible, &edge, frame, margin, corners);

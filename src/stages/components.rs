@@ -1,6 +1,6 @@
 //! Connected components with their boxes, areas and value sums. OpenCV
-//! 4.6's own statistics cost three times its labelling (2.0 ms against 0.5
-//! ms on a dense 853x480 mask); here they are gathered from the label
+//! 4.6's statistics make its labelling four times as slow (2.0 ms against
+//! 0.5 ms on a dense 853x480 mask); here they are gathered from the label
 //! image run by run, in one pass.
 
 use anyhow::{bail, Result};

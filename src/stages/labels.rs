@@ -522,7 +522,7 @@ struct Seeded<'a> {
 /// `inside(x, y)` holds; `None` with too few such pixels to tell.
 fn masked_quantile(
     img: &Mat,
-    mask: &Mat,
+    mask: &impl MatTraitConst,
     q: f64,
     inside: impl Fn(i32, i32) -> bool,
 ) -> Result<Option<f64>> {
@@ -574,7 +574,7 @@ fn plates_in_window(
             (level, None)
         }
         Some(seed) => {
-            let keep = Mat::roi(seed.keep, window)?.try_clone()?;
+            let keep = Mat::roi(seed.keep, window)?;
             let w = Rect::new(
                 word.x - window.x,
                 word.y - window.y,

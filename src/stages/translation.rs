@@ -55,6 +55,11 @@ pub fn beam_extent(reference: &Segment, parallels: &[Segment], gap: f64) -> Segm
     out
 }
 
+/// Whether `p` lies within `margin` px of the frame's edge.
+fn at_border(p: Point, (width, height): (f64, f64), margin: f64) -> bool {
+    p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
+}
+
 /// Where the reference edge runs out of the frame, its visible midpoint is
 /// not the side's midpoint. The module's corner on that side still lies
 /// where a near-vertical structure line (a vertical corner edge, or a
@@ -69,9 +74,7 @@ pub fn extend_to_corners(
     margin: f64,
 ) -> Segment {
     let line = reference.line;
-    let at_border = |p: Point| {
-        p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
-    };
+    let at_border = |p: Point| at_border(p, (width, height), margin);
     let (t0, t1) = (line.along(reference.start), line.along(reference.end));
     let length = (t1 - t0).abs();
     let beyond = |t_end: f64, outward: f64| -> Option<f64> {
@@ -120,9 +123,7 @@ pub fn open_end_side(
     margin: f64,
     cornered: (bool, bool),
 ) -> Option<f64> {
-    let at_border = |p: Point| {
-        p.x <= margin || p.y <= margin || p.x >= width - margin || p.y >= height - margin
-    };
+    let at_border = |p: Point| at_border(p, (width, height), margin);
     // At the border an end is open unless moved to a corner beyond it or
     // a corner line meets it there (a corner just inside the border:
     // the run stops short of the border either way); inside, unless a
@@ -151,16 +152,23 @@ pub fn open_end_side(
 /// end crosses the reference line, if that line reaches the crossing (an
 /// end within `along` px of it: a corner's vertical edge starts at the
 /// corner, a receding top edge at it) and the crossing lies in the frame
-/// (within `margin` px outside it). Returns the edge with such ends moved
-/// there, and which ends were moved.
+/// (within `margin` px outside it). `cornered`: which ends a corner line
+/// meets already; an end within `margin` of the border is not faded but
+/// leaves the frame. Returns the edge with such ends moved there, and
+/// which ends were moved.
 pub fn extend_faded_ends(
     reference: &Segment,
     verticals: &[Segment],
     (width, height): (f64, f64),
     margin: f64,
     along: f64,
-    faded: (bool, bool),
+    cornered: (bool, bool),
 ) -> (Segment, (bool, bool)) {
+    let frame = (width, height);
+    let faded = (
+        !cornered.0 && !at_border(reference.start, frame, margin),
+        !cornered.1 && !at_border(reference.end, frame, margin),
+    );
     let line = reference.line;
     let (t0, t1) = (line.along(reference.start), line.along(reference.end));
     let outward = (t1 - t0).signum();
@@ -395,13 +403,19 @@ mod tests {
         let right = segment(Point::new(955.0, 195.0), Point::new(880.0, 350.0));
         // A bar on the side face, its top far below the edge.
         let bar = segment(Point::new(700.0, 330.0), Point::new(705.0, 530.0));
-        let (edge, moved) =
-            extend_faded_ends(&seen, &[left, right, bar], frame, 27.0, 81.0, (true, true));
+        let (edge, moved) = extend_faded_ends(
+            &seen,
+            &[left, right, bar],
+            frame,
+            27.0,
+            81.0,
+            (false, false),
+        );
         assert_eq!(moved, (true, true));
         assert!((edge.start.x - 172.3).abs() < 1.0, "{:?}", edge.start);
         assert!((edge.end.x - 959.4).abs() < 1.0, "{:?}", edge.end);
-        // An end that is not faded stays; no reaching line beyond: stays.
-        let (edge, moved) = extend_faded_ends(&seen, &[bar], frame, 27.0, 81.0, (false, true));
+        // An end a corner line meets stays; no reaching line beyond: stays.
+        let (edge, moved) = extend_faded_ends(&seen, &[bar], frame, 27.0, 81.0, (true, false));
         assert_eq!(moved, (false, false));
         assert_eq!(edge, seen);
     }
