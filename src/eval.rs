@@ -63,6 +63,12 @@ pub struct Metrics {
     /// recall where both exist, and is still defined (as 0) when the tool
     /// found nothing but there was something to find.
     pub label_f1: Option<f64>,
+    /// Faint truth labels (text too dim to see; not in the figures above)
+    /// and how many of them were found.
+    pub label_faint: usize,
+    pub label_faint_hits: usize,
+    /// F1 with the faint labels counted as labels to find.
+    pub label_f1_with_faint: Option<f64>,
 
     pub open_water_frames: usize,
     pub false_structure_rate: Option<f64>,
@@ -155,6 +161,7 @@ impl EvalReport {
             "hold acc",
             "sway acc",
             "label P/R/F1",
+            "faint found",
             "false structure",
         ];
         let mut rows: Vec<Vec<String>> = vec![header.iter().map(|s| s.to_string()).collect()];
@@ -223,6 +230,11 @@ fn table_row(name: &str, m: &Metrics) -> Vec<String> {
         pct(m.hold_accuracy),
         pct(m.sway_accuracy),
         labels,
+        if m.label_faint == 0 {
+            "-".to_string()
+        } else {
+            format!("{}/{}", m.label_faint_hits, m.label_faint)
+        },
         pct(m.false_structure_rate),
     ]
 }
@@ -264,6 +276,8 @@ struct TruthFrame {
     lateral_m: Option<f64>,
     structure_visible: bool,
     labels: Vec<[f64; 4]>,
+    /// Optional: labels in view whose text is too faint to see.
+    faint_labels: Vec<[f64; 4]>,
     scenario: Option<String>,
 }
 
@@ -284,17 +298,21 @@ impl TruthFrame {
             .get("structure_visible")
             .and_then(Value::as_bool)
             .ok_or_else(|| bad("non-boolean field \"structure_visible\""))?;
-        let labels = v
-            .get("labels")
-            .and_then(Value::as_array)
-            .map(|a| a.iter().filter_map(as_box).collect())
-            .unwrap_or_default();
+        let boxes = |name: &str| -> Vec<[f64; 4]> {
+            v.get(name)
+                .and_then(Value::as_array)
+                .map(|a| a.iter().filter_map(as_box).collect())
+                .unwrap_or_default()
+        };
+        let labels = boxes("labels");
+        let faint_labels = boxes("faint_labels");
         Ok(TruthFrame {
             frame,
             psi_deg,
             lateral_m: v.get("lateral_m").and_then(Value::as_f64),
             structure_visible,
             labels,
+            faint_labels,
             scenario: v
                 .get("scenario")
                 .and_then(Value::as_str)
@@ -316,10 +334,15 @@ fn guidance_boxes(g: &Value) -> Vec<[f64; 4]> {
         .unwrap_or_default()
 }
 
-/// Greedy one-to-one matching, best overlap first; returns (TP, FP, FN).
-fn match_labels(detections: &[[f64; 4]], truths: &[[f64; 4]]) -> (usize, usize, usize) {
+/// Greedy one-to-one matching, best overlap first, of the detections not
+/// yet `used` to `truths`; marks the matched detections used and returns
+/// how many truths were matched.
+fn match_boxes(detections: &[[f64; 4]], used: &mut [bool], truths: &[[f64; 4]]) -> usize {
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (d, &db) in detections.iter().enumerate() {
+        if used[d] {
+            continue;
+        }
         for (t, &tb) in truths.iter().enumerate() {
             let o = iou(db, tb);
             if o >= LABEL_IOU_MIN {
@@ -329,17 +352,44 @@ fn match_labels(detections: &[[f64; 4]], truths: &[[f64; 4]]) -> (usize, usize, 
     }
     // Ties broken by index so the result does not depend on sort stability.
     pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then((a.1, a.2).cmp(&(b.1, b.2))));
-    let mut det_used = vec![false; detections.len()];
     let mut truth_used = vec![false; truths.len()];
-    let mut tp = 0;
+    let mut matched = 0;
     for (_, d, t) in pairs {
-        if !det_used[d] && !truth_used[t] {
-            det_used[d] = true;
+        if !used[d] && !truth_used[t] {
+            used[d] = true;
             truth_used[t] = true;
-            tp += 1;
+            matched += 1;
         }
     }
-    (tp, detections.len() - tp, truths.len() - tp)
+    matched
+}
+
+/// Label outcome of one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct LabelScore {
+    tp: usize,
+    fp: usize,
+    fn_: usize,
+    /// Faint truth labels in the frame, and how many a detection matched.
+    faint: usize,
+    faint_hits: usize,
+}
+
+/// Detections matched to the visible labels first; a detection left over
+/// that matches a faint label (text too dim to see, synth's
+/// `faint_labels`) is neither a hit nor a false label, and a faint label
+/// missed is not a miss: scoring them either way would score noise.
+fn score_labels(detections: &[[f64; 4]], visible: &[[f64; 4]], faint: &[[f64; 4]]) -> LabelScore {
+    let mut used = vec![false; detections.len()];
+    let tp = match_boxes(detections, &mut used, visible);
+    let faint_hits = match_boxes(detections, &mut used, faint);
+    LabelScore {
+        tp,
+        fp: detections.len() - tp - faint_hits,
+        fn_: visible.len() - tp,
+        faint: faint.len(),
+        faint_hits,
+    }
 }
 
 fn direction(section: Option<&Value>) -> Option<&str> {
@@ -355,7 +405,7 @@ struct FrameScore {
     yaw_abs_err: Option<f64>,
     hold_correct: Option<bool>,
     sway_correct: Option<bool>,
-    labels: (usize, usize, usize),
+    labels: LabelScore,
     false_structure: Option<bool>,
 }
 
@@ -394,7 +444,7 @@ impl FrameScore {
         };
 
         let detections = g.map(guidance_boxes).unwrap_or_default();
-        let labels = match_labels(&detections, &t.labels);
+        let labels = score_labels(&detections, &t.labels, &t.faint_labels);
 
         // An unguided frame claims nothing, so it is not a false structure.
         let false_structure = (!vis).then(|| {
@@ -429,6 +479,8 @@ struct Tally {
     label_tp: usize,
     label_fp: usize,
     label_fn: usize,
+    label_faint: usize,
+    label_faint_hits: usize,
     open_water_frames: usize,
     false_structure: usize,
 }
@@ -454,10 +506,11 @@ impl Tally {
             self.sway_frames += 1;
             self.sway_correct += usize::from(correct);
         }
-        let (tp, fp, fn_) = s.labels;
-        self.label_tp += tp;
-        self.label_fp += fp;
-        self.label_fn += fn_;
+        self.label_tp += s.labels.tp;
+        self.label_fp += s.labels.fp;
+        self.label_fn += s.labels.fn_;
+        self.label_faint += s.labels.faint;
+        self.label_faint_hits += s.labels.faint_hits;
         if let Some(false_structure) = s.false_structure {
             self.open_water_frames += 1;
             self.false_structure += usize::from(false_structure);
@@ -484,6 +537,15 @@ impl Tally {
             label_precision: ratio(tp, tp + fp),
             label_recall: ratio(tp, tp + fn_),
             label_f1: ratio(2 * tp, 2 * tp + fp + fn_),
+            label_faint: self.label_faint,
+            label_faint_hits: self.label_faint_hits,
+            label_f1_with_faint: {
+                let (tp, fn_) = (
+                    tp + self.label_faint_hits,
+                    fn_ + self.label_faint - self.label_faint_hits,
+                );
+                ratio(2 * tp, 2 * tp + fp + fn_)
+            },
             open_water_frames: self.open_water_frames,
             false_structure_rate: ratio(self.false_structure, self.open_water_frames),
         }
@@ -765,6 +827,38 @@ mod tests {
         assert_eq!((m.label_tp, m.label_fp, m.label_fn), (1, 0, 1));
         assert!(close(m.label_precision, 1.0));
         assert!(close(m.label_recall, 0.5));
+    }
+
+    #[test]
+    fn faint_labels_are_neither_hits_misses_nor_false_labels() {
+        let visible = [0.0, 0.0, 10.0, 10.0];
+        let (faint_found, faint_missed) = ([100.0, 0.0, 10.0, 10.0], [200.0, 0.0, 10.0, 10.0]);
+        let mut t = labelled_truth(0, &[visible]);
+        t["faint_labels"] = json!([faint_found, faint_missed]);
+        let guidance = [labelled_guidance(
+            0,
+            &[
+                [1.0, 0.0, 10.0, 10.0],   // the visible label
+                [101.0, 0.0, 10.0, 10.0], // the faint one: not a false label
+                [300.0, 0.0, 10.0, 10.0], // nothing: a false label
+            ],
+        )];
+        let m = overall(&guidance, &[t]);
+        assert_eq!((m.label_tp, m.label_fp, m.label_fn), (1, 1, 0));
+        assert_eq!((m.label_faint, m.label_faint_hits), (2, 1));
+        assert!(close(m.label_f1, 2.0 / 3.0));
+        // Counted as labels: TP 2, FP 1, FN 1.
+        assert!(close(m.label_f1_with_faint, 4.0 / 6.0));
+    }
+
+    #[test]
+    fn a_detection_takes_a_visible_label_before_a_faint_one() {
+        // One detection overlapping both: it is the visible label's hit.
+        let mut t = labelled_truth(0, &[[0.0, 0.0, 10.0, 10.0]]);
+        t["faint_labels"] = json!([[0.0, 0.0, 10.0, 9.0]]);
+        let m = overall(&[labelled_guidance(0, &[[0.0, 0.0, 10.0, 9.0]])], &[t]);
+        assert_eq!((m.label_tp, m.label_fp, m.label_fn), (1, 0, 0));
+        assert_eq!((m.label_faint, m.label_faint_hits), (1, 0));
     }
 
     #[test]

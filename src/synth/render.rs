@@ -16,6 +16,19 @@ use serde::Serialize;
 
 pub type Rgb = [f64; 3]; // stored B, G, R like OpenCV, albedo in 0..1
 
+/// Grey value of a label's text.
+const LABEL_INK_GREY: f64 = 18.0;
+
+/// A label whose text stands fewer grey levels above its plate than this
+/// (see [`text_contrast`]) is not visible: it goes into `faint_labels`.
+/// SPEC's truth holds visible labels only; in view alone was too loose: a
+/// plate beyond the spotlight, deep in the haze, was a label to find. On
+/// the tuning sets (1038 labels in view) the tool found 0 of 27 below 4
+/// levels, 29 of 123 at 4-6, 11 of 31 at 6-8, 88 of 110 at 8-12 and 99%
+/// above 24; by eye, under the rendered noise, blur and codec, text at
+/// 4-6 levels is at best a shape, at 7 a dim but legible word.
+pub const VISIBLE_TEXT_CONTRAST: f64 = 6.0;
+
 /// A text plate lying on the top surface.
 #[derive(Clone)]
 pub struct LabelPlate {
@@ -53,7 +66,7 @@ impl LabelPlate {
             org,
             font,
             scale,
-            Scalar::all(18.0),
+            Scalar::all(LABEL_INK_GREY),
             thick,
             imgproc::LINE_AA,
             false,
@@ -164,6 +177,10 @@ pub struct Truth {
     pub lateral_m: f64,
     pub structure_visible: bool,
     pub labels: Vec<[i32; 4]>,
+    /// Labels in the frame whose text is too faint to see (below
+    /// [`VISIBLE_TEXT_CONTRAST`]): scored by `eval` as neither hits nor
+    /// misses, and a detection of one is not a false label.
+    pub faint_labels: Vec<[i32; 4]>,
     /// Which side the truth refers to: of the camera-facing sides whose top
     /// edge shows, the one whose edge is closest to the image horizontal (SPEC).
     pub side: &'static str,
@@ -376,6 +393,52 @@ fn seabed_albedo(env: &Environment, p: [f64; 3]) -> Rgb {
 }
 
 /// Renders one frame. `module = None` is open water.
+/// The unit ray through an image point, in the vehicle frame.
+fn unit_ray(camera: &Camera, p: Point) -> [f64; 3] {
+    let r = camera.ray(p);
+    let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    [r[0] / n, r[1] / n, r[2] / n]
+}
+
+/// Where a ray meets a surface: range, the ray in the vehicle frame (for
+/// the spotlight cone) and in the module frame, and the surface normal.
+struct Lighting {
+    t: f64,
+    dv: [f64; 3],
+    dm: [f64; 3],
+    normal: [f64; 3],
+}
+
+impl Lighting {
+    /// Radiance (before exposure) of a surface of this albedo.
+    fn radiance(&self, env: &Environment, axis: [f64; 3], albedo: Rgb) -> Rgb {
+        let (t, dv, dm, normal) = (self.t, self.dv, self.dm, self.normal);
+        let cone = env.cone_deg.to_radians();
+        let cos_axis = dv[0] * axis[0] + dv[1] * axis[1] + dv[2] * axis[2];
+        // acos(c)^2 ~ 2 (1 - c) near the axis: a Gaussian cone.
+        let spot = (-2.0 * (1.0 - cos_axis) / (cone * cone)).exp();
+        let lambert = -(normal[0] * dm[0] + normal[1] * dm[1] + normal[2] * dm[2]);
+        let light = env.light_power * spot * lambert.max(0.0) / (t * t).max(0.05) + env.ambient;
+        let mut col = [0.0; 3];
+        for k in 0..3 {
+            // Light travels out and back (e^2); backscatter builds over the range.
+            let e = (-env.attenuation[k] * t).exp();
+            col[k] = albedo[k] * light * e * e + env.backscatter[k] * (1.0 - e);
+        }
+        col
+    }
+}
+
+/// A radiance as the 8-bit BGR pixel the sensor records.
+fn to_pixel(env: &Environment, col: Rgb) -> [u8; 3] {
+    col.map(|c| (c * env.exposure * 255.0).clamp(0.0, 255.0) as u8)
+}
+
+/// Grey level (OpenCV's BGR weights) of an 8-bit BGR pixel.
+fn grey_of(px: [u8; 3]) -> f64 {
+    0.114 * px[0] as f64 + 0.587 * px[1] as f64 + 0.299 * px[2] as f64
+}
+
 pub fn render(
     camera: &Camera,
     hfov_deg: f64,
@@ -387,20 +450,12 @@ pub fn render(
     let (w, h) = (camera.width as i32, camera.height as i32);
     let fr = Frame::new(pose);
     let seabed_c = -module.map_or(3.0, |m| m.size[2]);
-    let cone = env.cone_deg.to_radians();
-    // Optical axis in the vehicle frame, for the spotlight cone.
-    let axis = {
-        let r = camera.ray(Point::new(camera.cx, camera.cy));
-        let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        [r[0] / n, r[1] / n, r[2] / n]
-    };
+    let axis = unit_ray(camera, Point::new(camera.cx, camera.cy));
     let mut pixels = vec![[0u8; 3]; (w * h) as usize];
     let mut depth = vec![f64::INFINITY; (w * h) as usize];
     let shade_row = |y: i32, row: &mut [[u8; 3]], row_depth: &mut [f64]| {
         for x in 0..w {
-            let r = camera.ray(Point::new(x as f64 + 0.5, y as f64 + 0.5));
-            let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-            let dv = [r[0] / n, r[1] / n, r[2] / n];
+            let dv = unit_ray(camera, Point::new(x as f64 + 0.5, y as f64 + 0.5));
             let dm = fr.dir_to_module(dv);
             let (t, albedo, normal) = match intersect(fr.cam, dm, module, seabed_c) {
                 Hit::Module { t, normal, p } => {
@@ -409,29 +464,16 @@ pub fn render(
                 Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
                 Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
             };
-            let mut col = [0.0; 3];
-            if t.is_finite() {
+            let col = if t.is_finite() {
                 row_depth[x as usize] = t;
-                let cos_axis = dv[0] * axis[0] + dv[1] * axis[1] + dv[2] * axis[2];
-                // acos(c)^2 ~ 2 (1 - c) near the axis: a Gaussian cone.
-                let spot = (-2.0 * (1.0 - cos_axis) / (cone * cone)).exp();
-                let lambert = -(normal[0] * dm[0] + normal[1] * dm[1] + normal[2] * dm[2]);
-                let light =
-                    env.light_power * spot * lambert.max(0.0) / (t * t).max(0.05) + env.ambient;
-                for k in 0..3 {
-                    // Light travels out and back (e^2); backscatter builds over the range.
-                    let e = (-env.attenuation[k] * t).exp();
-                    col[k] = albedo[k] * light * e * e + env.backscatter[k] * (1.0 - e);
-                }
+                let lit = Lighting { t, dv, dm, normal };
+                lit.radiance(env, axis, albedo)
             } else {
                 // Open water fades darker upward from the view axis.
                 let up = (dv[2] - axis[2]).clamp(-1.0, 1.0);
-                col = scale(env.backscatter, 0.95 - 0.35 * up);
-            }
-            let px = &mut row[x as usize];
-            for k in 0..3 {
-                px[k] = (col[k] * env.exposure * 255.0).clamp(0.0, 255.0) as u8;
-            }
+                scale(env.backscatter, 0.95 - 0.35 * up)
+            };
+            row[x as usize] = to_pixel(env, col);
         }
     };
     // Rows are independent: split them over the cores.
@@ -553,8 +595,40 @@ pub fn render(
             )?;
         }
     }
-    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module);
+    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env);
     Ok((img, truth))
+}
+
+/// Grey levels between a label's plate and its black text at the plate's
+/// centre, as rendered before noise, blur and the codec: light fall-off,
+/// attenuation, backscatter and exposure (both ends clip) all shrink it.
+fn text_contrast(camera: &Camera, fr: &Frame, env: &Environment, plate: &LabelPlate) -> f64 {
+    let centre = [
+        0.5 * (plate.a0 + plate.a1),
+        0.5 * (plate.b0 + plate.b1),
+        0.0,
+    ];
+    let Some(pixel) = project(camera, fr, centre) else {
+        return 0.0;
+    };
+    let rel = [
+        centre[0] - fr.cam[0],
+        centre[1] - fr.cam[1],
+        centre[2] - fr.cam[2],
+    ];
+    let t = (rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2]).sqrt();
+    let lit = Lighting {
+        t,
+        dv: unit_ray(camera, pixel),
+        dm: rel.map(|c| c / t),
+        normal: [0.0, 0.0, 1.0],
+    };
+    let axis = unit_ray(camera, Point::new(camera.cx, camera.cy));
+    // The texture's corner is background; the text is drawn at grey 18.
+    let bg = plate.texture[0].map(|c| c as f64 / 255.0);
+    let ink = [LABEL_INK_GREY / 255.0; 3];
+    let shade = |albedo: Rgb| grey_of(to_pixel(env, lit.radiance(env, axis, albedo)));
+    shade(bg) - shade(ink)
 }
 
 fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {
@@ -568,12 +642,14 @@ fn ground_truth(
     pose: &Pose,
     fr: &Frame,
     module: Option<&Module>,
+    env: &Environment,
 ) -> Truth {
     let mut truth = Truth {
         psi_deg: 0.0,
         lateral_m: 0.0,
         structure_visible: false,
         labels: Vec::new(),
+        faint_labels: Vec::new(),
         side: "none",
         hfov_deg,
         tilt_deg,
@@ -670,13 +746,55 @@ fn ground_truth(
             continue;
         };
         if (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full {
-            truth.labels.push([
+            let bbox = [
                 cx0.round() as i32,
                 cy0.round() as i32,
                 (cx1 - cx0).round() as i32,
                 (cy1 - cy0).round() as i32,
-            ]);
+            ];
+            let contrast = text_contrast(camera, fr, env, plate);
+            if contrast >= VISIBLE_TEXT_CONTRAST {
+                truth.labels.push(bbox);
+            } else {
+                truth.faint_labels.push(bbox);
+            }
         }
     }
     truth
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{pose_from, random_environment, random_module, Scenario};
+
+    /// The first label of a random module at the centre of a 45-degree
+    /// camera 2 m above the top, lit by `light` and nothing else.
+    fn label_truth(light: f64) -> Truth {
+        let module = random_module(&mut Rng::new(7)).unwrap();
+        let mut env = random_environment(&mut Rng::new(8), Scenario::LabelCloseup);
+        let plate = &module.labels[0];
+        env.light_power = light;
+        env.ambient = 0.0;
+        env.attenuation = [0.0; 3];
+        env.backscatter = [0.0; 3];
+        env.exposure = 1.0;
+        env.overlay = None;
+        let (ca, cb) = (0.5 * (plate.a0 + plate.a1), 0.5 * (plate.b0 + plate.b1));
+        let pose = pose_from(ca, cb - 2.0, 0.0, 2.0);
+        let camera = Camera::from_hfov(320, 180, 60.0, 45.0);
+        render(&camera, 60.0, 45.0, &pose, Some(&module), &env)
+            .unwrap()
+            .1
+    }
+
+    #[test]
+    fn a_lit_label_is_visible_and_an_unlit_one_faint() {
+        let lit = label_truth(8.0);
+        assert!(!lit.labels.is_empty(), "{lit:?}");
+        let dark = label_truth(0.001);
+        assert!(dark.labels.is_empty(), "{dark:?}");
+        // The same boxes, only moved to the faint list.
+        assert_eq!(dark.faint_labels, lit.labels);
+    }
 }
