@@ -238,7 +238,11 @@ impl Translation {
     /// The true midpoint lies beyond the visible one by an unknown amount:
     /// the target is moved along the edge to [`OPEN_END_STEP`] tolerances
     /// from the centre, so that `offset_px` and `offset_m` ask for a step
-    /// of that size rather than none.
+    /// of that size rather than none. A visible midpoint on the other side
+    /// but nearer the centre than that step gets the same step: the far
+    /// corner is as likely to put the true midpoint past the centre as
+    /// not, and the vehicle, told "left" and "right" in turn as the
+    /// visible midpoint crossed the centre, swayed to and fro for ever.
     pub fn towards_open_end(
         self,
         side: Option<f64>,
@@ -247,12 +251,21 @@ impl Translation {
         tolerance: f64,
         camera_height_m: Option<f64>,
     ) -> Translation {
-        // Beyond the tolerance on the other side the measurement stands:
-        // the open end only moves the true midpoint towards it.
-        let (Some(side), Direction::Hold) = (side, self.direction) else {
+        let Some(side) = side else {
             return self;
         };
-        let x = camera.cx + side * OPEN_END_STEP * tolerance * camera.width;
+        let step = OPEN_END_STEP * tolerance * camera.width;
+        let away = match self.direction {
+            Direction::Left => side > 0.0,
+            Direction::Right => side < 0.0,
+            Direction::Hold => false,
+        };
+        // Farther out on the other side the measurement stands: the open
+        // end only moves the true midpoint towards it.
+        if (away && self.offset_px.abs() >= step) || (!away && self.direction != Direction::Hold) {
+            return self;
+        }
+        let x = camera.cx + side * step;
         let (c, s) = edge.normal();
         let y = if s.abs() > 1e-6 {
             (edge.rho - c * x) / s
@@ -465,10 +478,12 @@ mod tests {
             open_end_side(&across, &across, frame, 13.0, (false, true)),
             Some(-1.0)
         );
-        // A target clearly on the other side stays as measured.
+        // A target on the other side beyond the step (2 x 0.03 x 1280 =
+        // 76.8 px) stays as measured; nearer the centre it is in doubt and
+        // becomes the step towards the open end.
         let far = estimate_translation(&inner, &cam, 0.03, None);
         let mut right = far;
-        right.offset_px = 80.0;
+        right.offset_px = 120.0;
         right.direction = Direction::Right;
         assert_eq!(
             right
@@ -476,6 +491,16 @@ mod tests {
                 .direction,
             Direction::Right
         );
+        right.offset_px = 50.0;
+        let doubt = right.towards_open_end(Some(-1.0), &inner.line, &cam, 0.03, None);
+        assert_eq!(doubt.direction, Direction::Left);
+        assert!((doubt.offset_px + 76.8).abs() < 1e-6);
+        // Already towards the open end: as measured, however small.
+        let mut left = far;
+        left.offset_px = -40.0;
+        left.direction = Direction::Left;
+        let kept = left.towards_open_end(Some(-1.0), &inner.line, &cam, 0.03, None);
+        assert_eq!((kept.direction, kept.offset_px), (Direction::Left, -40.0));
     }
 
     #[test]
