@@ -300,7 +300,27 @@ fn labels_of(
     } else {
         // Departure: the box is the plate, found around its text; where no
         // plate stands out (text on a large light surface), the text box.
-        let (plates, loose) = grow_plates(&closed, keep_mask, &ink, &words, params, fp)?;
+        let (mut plates, mut loose) =
+            grow_plates(&closed, keep_mask, &ink, &words, params, fp, PLATE)?;
+        if reading == Reading::BlackHatV && !loose.is_empty() {
+            // Departure: V is the brightest channel, so a dim yellow or
+            // green plate on a blue surface has the surface's V; in grey
+            // (weighted to green and red) it stands out. The text found on
+            // V is split again on the closing of grey, with a stricter
+            // plate: bright patches of a real pool floor split this way.
+            let grey_closed = shadow_model(pre, fp, Reading::GreyMinusV)?.0;
+            let (more, still) = grow_plates(
+                &grey_closed,
+                keep_mask,
+                &ink,
+                &loose,
+                params,
+                fp,
+                GREY_PLATE,
+            )?;
+            plates.extend(more);
+            loose = still;
+        }
         for r in merge_overlapping(plates) {
             let area = (r.width as f64) * (r.height as f64);
             if area < params.label_min_area * frame_area
@@ -428,6 +448,7 @@ fn grow_plates(
     words: &[Rect],
     params: &Params,
     fp: &FrameParams,
+    rule: PlateRule,
 ) -> Result<(Vec<Rect>, Vec<Rect>)> {
     let (w, h) = (closed.cols(), closed.rows());
     let mut plates: Vec<Rect> = Vec::new();
@@ -464,7 +485,7 @@ fn grow_plates(
         if plates.iter().any(|p| within(p, &word)) {
             continue;
         }
-        let found = plates_in_window(&opened, ink, window_of(word), word, params, None)?;
+        let found = plates_in_window(&opened, ink, window_of(word), word, params, None, rule)?;
         if found.is_empty() {
             unplated.push(word);
         } else {
@@ -486,6 +507,7 @@ fn grow_plates(
             line,
             params,
             Some(seeded),
+            rule,
         )?);
     }
     for word in unplated {
@@ -557,6 +579,7 @@ fn plates_in_window(
     word: Rect,
     params: &Params,
     seeded: Option<Seeded>,
+    rule: PlateRule,
 ) -> Result<Vec<Rect>> {
     let (frame_w, frame_h) = (opened.cols(), opened.rows());
     let sub = Mat::roi(opened, window)?.try_clone()?;
@@ -657,7 +680,7 @@ fn plates_in_window(
         let letters = if frame_sides > 0 {
             MIN_LETTERS
         } else {
-            MIN_PLATE_LETTERS
+            rule.min_letters
         };
         if letters_in(ink, plate)? < letters {
             continue;
@@ -669,13 +692,37 @@ fn plates_in_window(
             &mut component,
             core::CMP_EQ,
         )?;
-        if !plate_shape(&component)?.is_plate(params.label_min_aspect) {
+        let shape = plate_shape(&component)?;
+        if !shape.is_plate(params.label_min_aspect) || shape.fill < rule.min_fill {
             continue;
         }
         found.push(plate);
     }
     Ok(found)
 }
+
+/// What a bright component around text must show to be a plate.
+#[derive(Clone, Copy, Debug)]
+struct PlateRule {
+    /// Separate strokes inside it (a plate the frame cuts needs
+    /// [`MIN_LETTERS`] whatever the rule).
+    min_letters: usize,
+    /// Least fill of its turned rectangle (see [`MIN_RECTANGULARITY`]).
+    min_fill: f64,
+}
+
+const PLATE: PlateRule = PlateRule {
+    min_letters: MIN_PLATE_LETTERS,
+    min_fill: MIN_RECTANGULARITY,
+};
+
+/// The second split on grey (departure 37). As lenient as [`PLATE`], it
+/// found bright patches on 5 more of the 234 TRANSDEC pool frames; with
+/// these, 1 more (rendered sets: the same plates within 1 point of F1).
+const GREY_PLATE: PlateRule = PlateRule {
+    min_letters: MIN_PLATE_LETTERS + 1,
+    min_fill: 0.7,
+};
 
 /// Ink and noise levels of the plate-only reading, relative to the
 /// thesis reading's.
@@ -939,6 +986,46 @@ mod tests {
             )
             .unwrap();
         }
+        let found = run(&img);
+        assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
+    }
+
+    #[test]
+    fn dim_green_plate_on_a_blue_surface_of_the_same_value_is_found() {
+        // Measured on a rendered frame (set 8111's random walk): V, the
+        // brightest channel, is 46 on both; grey 21 on the surface, 37 on
+        // the plate, 17 on the text (V 32): too little under grey's
+        // closing for the thesis reading's ink.
+        let (w, h) = (640, 360);
+        let mut img = Mat::new_rows_cols_with_default(
+            h,
+            w,
+            core::CV_8UC3,
+            Scalar::new(46.0, 21.0, 12.0, 0.0),
+        )
+        .unwrap();
+        let plate = Rect::new(300, 60, 190, 42);
+        imgproc::rectangle(
+            &mut img,
+            plate,
+            Scalar::new(46.0, 42.0, 25.0, 0.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        imgproc::put_text(
+            &mut img,
+            "HV-588A",
+            Point::new(312, 92),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.9,
+            Scalar::new(32.0, 20.0, 6.0, 0.0),
+            2,
+            imgproc::LINE_AA,
+            false,
+        )
+        .unwrap();
         let found = run(&img);
         assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
     }
