@@ -227,6 +227,44 @@ pub fn corner_at(end: Point, verticals: &[Segment], across: f64, along: f64) -> 
         .any(|v| v.line.signed_distance(end).abs() <= across && nearest_end(v, end).1 <= along)
 }
 
+/// How far inside the edge's run a corner line may cross it and the end
+/// still be the corner, as a fraction of the frame width.
+pub const CORNER_INSET: f64 = 0.06;
+
+/// Whether a near-vertical structure line crosses `edge` at most `depth`
+/// px inside its end (`at_start`: the start, else the end) and reaches
+/// the crossing (an end within `along` px of it). The receding top edge
+/// seen is often the inner edge of the side's beam, and the reference the
+/// outer edge of the front beam, which runs on to the outer corner: the
+/// run then ends a beam's width beyond the corner line, too far from it
+/// for [`corner_at`] at close range (set 1717's lateral sweep: 32 px at
+/// 853 wide; a closed-loop frame of seed 9191: 46 px at 960), and the corner
+/// counted as an end leaving the frame or fading out.
+pub fn corner_within(
+    edge: &Segment,
+    at_start: bool,
+    verticals: &[Segment],
+    depth: f64,
+    along: f64,
+) -> bool {
+    let (end, other) = if at_start {
+        (edge.start, edge.end)
+    } else {
+        (edge.end, edge.start)
+    };
+    let length = (other.x - end.x).hypot(other.y - end.y);
+    if length < 1e-9 {
+        return false;
+    }
+    let inward = ((other.x - end.x) / length, (other.y - end.y) / length);
+    verticals.iter().any(|v| {
+        intersection(&v.line, &edge.line).is_some_and(|c| {
+            let t = (c.x - end.x) * inward.0 + (c.y - end.y) * inward.1;
+            (0.0..=depth.min(length)).contains(&t) && nearest_end(v, c).1 <= along
+        })
+    })
+}
+
 /// With one end of the side out of view, the target is put at least this
 /// many hold tolerances from the image centre towards that end.
 pub const OPEN_END_STEP: f64 = 2.0;
@@ -501,6 +539,26 @@ mod tests {
         left.direction = Direction::Left;
         let kept = left.towards_open_end(Some(-1.0), &inner.line, &cam, 0.03, None);
         assert_eq!((kept.direction, kept.offset_px), (Direction::Left, -40.0));
+    }
+
+    #[test]
+    fn a_corner_line_crossing_just_inside_the_run_makes_its_end_a_corner() {
+        // The run ends at x = 830; the side's receding edge meets the line
+        // 32 px inside, at x = 798, and reaches to 22 px above it.
+        let edge = segment(Point::new(7.0, 171.0), Point::new(830.0, 171.0));
+        let receding = segment(Point::new(709.0, 7.0), Point::new(786.0, 149.0));
+        let crossing_x = 786.0 + (171.0 - 149.0) * (786.0 - 709.0) / (149.0 - 7.0);
+        assert!((crossing_x - 798.0_f64).abs() < 1.0);
+        assert!(corner_within(&edge, false, &[receding], 51.0, 72.0));
+        // Not for the other end, nor when it crosses deeper inside than
+        // allowed, nor when it stops far above the crossing.
+        assert!(!corner_within(&edge, true, &[receding], 51.0, 72.0));
+        assert!(!corner_within(&edge, false, &[receding], 20.0, 72.0));
+        let short = segment(Point::new(709.0, 7.0), Point::new(740.0, 64.0));
+        assert!(!corner_within(&edge, false, &[short], 51.0, 72.0));
+        // A crossing beyond the end is corner_at's or extend_to_corners'.
+        let beyond = segment(Point::new(760.0, 7.0), Point::new(840.0, 149.0));
+        assert!(!corner_within(&edge, false, &[beyond], 51.0, 72.0));
     }
 
     #[test]
