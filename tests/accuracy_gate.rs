@@ -74,7 +74,8 @@ fn generated_set_meets_the_regression_gates() {
     );
     assert!(
         // Measured 0.83 (P 0.98, R 0.72) when set; 0.12 before the plate
-        // boxes of departures 22-23.
+        // boxes of departures 22-23; 0.835 (P 0.98, R 0.73) once the truth
+        // moved labels too dim to see to faint_labels.
         get("label_f1") >= 0.7,
         "label F1 {}\n{table}",
         get("label_f1")

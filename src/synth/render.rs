@@ -178,7 +178,8 @@ pub struct Truth {
     pub structure_visible: bool,
     pub labels: Vec<[i32; 4]>,
     /// Labels in the frame whose text is too faint to see (below
-    /// [`VISIBLE_TEXT_CONTRAST`]): scored by `eval` as neither hits nor
+    /// [`VISIBLE_TEXT_CONTRAST`]) or hidden under the overlay text (see
+    /// [`HIDDEN_UNDER_OVERLAY`]): scored by `eval` as neither hits nor
     /// misses, and a detection of one is not a false label.
     pub faint_labels: Vec<[i32; 4]>,
     /// Which side the truth refers to: of the camera-facing sides whose top
@@ -578,26 +579,71 @@ pub fn render(
         core::add_def(&wide, &noise, &mut sum)?;
         sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0)?;
     }
-    if let Some([top, bottom]) = &env.overlay {
-        let k = h as f64 / 720.0;
-        let th = ((2.0 * k).round() as i32).max(1);
-        for (text, y) in [(top, 36.0 * k), (bottom, h as f64 - 22.0 * k)] {
-            imgproc::put_text(
-                &mut img,
-                text,
-                CvPoint::new((18.0 * k) as i32, y as i32),
-                imgproc::FONT_HERSHEY_SIMPLEX,
-                0.75 * k,
-                Scalar::all(250.0),
-                th,
-                imgproc::LINE_AA,
-                false,
-            )?;
-        }
+    for line in overlay_lines(env, h)? {
+        imgproc::put_text(
+            &mut img,
+            &line.text,
+            line.origin,
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            line.scale,
+            Scalar::all(250.0),
+            line.thickness,
+            imgproc::LINE_AA,
+            false,
+        )?;
     }
-    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env);
+    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env)?;
     Ok((img, truth))
 }
+
+/// One line of the white overlay text burned into the frame.
+struct OverlayLine {
+    text: String,
+    origin: CvPoint,
+    scale: f64,
+    thickness: i32,
+    /// The text's box, descenders included.
+    rect: core::Rect,
+}
+
+fn overlay_lines(env: &Environment, h: i32) -> Result<Vec<OverlayLine>> {
+    let Some([top, bottom]) = &env.overlay else {
+        return Ok(Vec::new());
+    };
+    let k = h as f64 / 720.0;
+    let thickness = ((2.0 * k).round() as i32).max(1);
+    let scale = 0.75 * k;
+    let mut lines = Vec::new();
+    for (text, y) in [(top, 36.0 * k), (bottom, h as f64 - 22.0 * k)] {
+        let origin = CvPoint::new((18.0 * k) as i32, y as i32);
+        let mut baseline = 0;
+        let size = imgproc::get_text_size(
+            text,
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            scale,
+            thickness,
+            &mut baseline,
+        )?;
+        let rect = core::Rect::new(
+            origin.x,
+            origin.y - size.height - thickness,
+            size.width,
+            size.height + baseline + 2 * thickness,
+        );
+        lines.push(OverlayLine {
+            text: text.clone(),
+            origin,
+            scale,
+            thickness,
+            rect,
+        });
+    }
+    Ok(lines)
+}
+
+/// A label at least this much of whose box lies under the overlay text's
+/// boxes is hidden: its text cannot be read between the overlay's.
+pub const HIDDEN_UNDER_OVERLAY: f64 = 0.5;
 
 /// Grey levels between a label's plate and its black text at the plate's
 /// centre, as rendered before noise, blur and the codec: light fall-off,
@@ -643,7 +689,7 @@ fn ground_truth(
     fr: &Frame,
     module: Option<&Module>,
     env: &Environment,
-) -> Truth {
+) -> Result<Truth> {
     let mut truth = Truth {
         psi_deg: 0.0,
         lateral_m: 0.0,
@@ -658,7 +704,8 @@ fn ground_truth(
         camera_height_m: pose.camera_height_m,
         standoff_m: pose.standoff_m,
     };
-    let Some(m) = module else { return truth };
+    let Some(m) = module else { return Ok(truth) };
+    let overlay = overlay_lines(env, camera.height as i32)?;
     let [w, d, _] = m.size;
     // Sides: outward normal, top-edge ends (a, b).
     let sides: [(&'static str, [f64; 2], [f64; 2], [f64; 2]); 4] = [
@@ -753,14 +800,17 @@ fn ground_truth(
                 (cy1 - cy0).round() as i32,
             ];
             let contrast = text_contrast(camera, fr, env, plate);
-            if contrast >= VISIBLE_TEXT_CONTRAST {
+            let box_rect = core::Rect::new(bbox[0], bbox[1], bbox[2], bbox[3]);
+            let covered: i32 = overlay.iter().map(|l| (l.rect & box_rect).area()).sum();
+            let hidden = covered as f64 >= HIDDEN_UNDER_OVERLAY * box_rect.area() as f64;
+            if contrast >= VISIBLE_TEXT_CONTRAST && !hidden {
                 truth.labels.push(bbox);
             } else {
                 truth.faint_labels.push(bbox);
             }
         }
     }
-    truth
+    Ok(truth)
 }
 
 #[cfg(test)]
@@ -786,6 +836,47 @@ mod tests {
         render(&camera, 60.0, 45.0, &pose, Some(&module), &env)
             .unwrap()
             .1
+    }
+
+    #[test]
+    fn overlay_boxes_hold_every_overlay_pixel() {
+        let mut env = random_environment(&mut Rng::new(3), Scenario::RandomWalk);
+        env.overlay = Some([
+            "ROV2 DEPTH 1234.5m HDG 359".into(),
+            "2026-12-16 18:59:59".into(),
+        ]);
+        for h in [360, 720, 1080] {
+            let w = h * 16 / 9;
+            let mut img =
+                Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+            let lines = overlay_lines(&env, h).unwrap();
+            assert_eq!(lines.len(), 2);
+            for l in &lines {
+                imgproc::put_text(
+                    &mut img,
+                    &l.text,
+                    l.origin,
+                    imgproc::FONT_HERSHEY_SIMPLEX,
+                    l.scale,
+                    Scalar::all(250.0),
+                    l.thickness,
+                    imgproc::LINE_AA,
+                    false,
+                )
+                .unwrap();
+            }
+            let mut inked = 0;
+            for y in 0..h {
+                for (x, v) in img.at_row::<u8>(y).unwrap().iter().enumerate() {
+                    if *v > 0 {
+                        inked += 1;
+                        let p = CvPoint::new(x as i32, y);
+                        assert!(lines.iter().any(|l| l.rect.contains(p)), "{h}: {p:?}");
+                    }
+                }
+            }
+            assert!(inked > 0);
+        }
     }
 
     #[test]
