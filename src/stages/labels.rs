@@ -922,6 +922,13 @@ mod tests {
         detect_labels(&pre, &keep, &params, &fp).unwrap()
     }
 
+    /// A 640x360 surface of one colour with a plate of another.
+    fn plate_on(surface: Scalar, plate: Rect, colour: Scalar) -> Mat {
+        let mut img = Mat::new_rows_cols_with_default(360, 640, core::CV_8UC3, surface).unwrap();
+        imgproc::rectangle(&mut img, plate, colour, -1, imgproc::LINE_8, 0).unwrap();
+        img
+    }
+
     /// IoU of a found box with a true one.
     fn iou(b: &LabelBox, t: Rect) -> f64 {
         let ix = ((b.x + b.w).min(t.x + t.width) - b.x.max(t.x)).max(0);
@@ -935,24 +942,12 @@ mod tests {
         // The far plate at the top of the view: dim, cut by the frame's
         // top edge, white overlay text beside it in the same window (Otsu
         // takes the text for the bright class).
-        let (w, h) = (640, 360);
-        let mut img = Mat::new_rows_cols_with_default(
-            h,
-            w,
-            core::CV_8UC3,
-            Scalar::new(30.0, 28.0, 12.0, 0.0),
-        )
-        .unwrap();
         let plate = Rect::new(195, 0, 180, 28);
-        imgproc::rectangle(
-            &mut img,
+        let mut img = plate_on(
+            Scalar::new(30.0, 28.0, 12.0, 0.0),
             plate,
             Scalar::new(12.0, 52.0, 46.0, 0.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
+        );
         // The overlay ends a few px short of the plate.
         let mut baseline = 0;
         let overlay = imgproc::get_text_size(
@@ -996,24 +991,12 @@ mod tests {
         // brightest channel, is 46 on both; grey 21 on the surface, 37 on
         // the plate, 17 on the text (V 32): too little under grey's
         // closing for the thesis reading's ink.
-        let (w, h) = (640, 360);
-        let mut img = Mat::new_rows_cols_with_default(
-            h,
-            w,
-            core::CV_8UC3,
-            Scalar::new(46.0, 21.0, 12.0, 0.0),
-        )
-        .unwrap();
         let plate = Rect::new(300, 60, 190, 42);
-        imgproc::rectangle(
-            &mut img,
+        let mut img = plate_on(
+            Scalar::new(46.0, 21.0, 12.0, 0.0),
             plate,
             Scalar::new(46.0, 42.0, 25.0, 0.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
+        );
         imgproc::put_text(
             &mut img,
             "HV-588A",
