@@ -163,9 +163,28 @@ pub fn detect_labels(
     params: &Params,
     fp: &FrameParams,
 ) -> Result<Vec<LabelBox>> {
-    let mut boxes = labels_of(pre, keep_mask, params, fp, Reading::GreyMinusV)?;
+    let grey_model = shadow_model(pre, fp, Reading::GreyMinusV)?;
+    let mut boxes = labels_of(
+        pre,
+        keep_mask,
+        params,
+        fp,
+        Reading::GreyMinusV,
+        &grey_model,
+        None,
+    )?;
     if !params.thesis_method {
-        for extra in labels_of(pre, keep_mask, params, fp, Reading::BlackHatV)? {
+        let v_model = shadow_model(pre, fp, Reading::BlackHatV)?;
+        let grey_closed = Some(&grey_model.0);
+        for extra in labels_of(
+            pre,
+            keep_mask,
+            params,
+            fp,
+            Reading::BlackHatV,
+            &v_model,
+            grey_closed,
+        )? {
             if !boxes.iter().any(|b| overlaps(b, &extra)) {
                 boxes.push(extra);
             }
@@ -187,8 +206,9 @@ fn labels_of(
     params: &Params,
     fp: &FrameParams,
     reading: Reading,
+    (closed, shadowless): &(Mat, Mat),
+    grey_closed: Option<&Mat>,
 ) -> Result<Vec<LabelBox>> {
-    let (closed, shadowless) = shadow_model(pre, fp, reading)?;
     // Text found this way must sit on a plate that stands out, which lets
     // fainter ink count.
     let sensitivity = match reading {
@@ -199,13 +219,15 @@ fn labels_of(
     // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
     // reads as it does on a bright one; the floor of 40 grey levels keeps
     // noise on dark surfaces from becoming "contrast".
+    let weber;
     let scaled = if params.thesis_method {
         shadowless
     } else {
-        let floored = core::max_mat_f64(&closed, 40.0)?.to_mat()?;
-        let mut weber = Mat::default();
-        core::divide2(&shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
-        weber
+        let floored = core::max_mat_f64(closed, 40.0)?.to_mat()?;
+        let mut w = Mat::default();
+        core::divide2(shadowless, &floored, &mut w, 255.0, core::CV_8U)?;
+        weber = w;
+        &weber
     };
     let mut masked = Mat::default();
     core::bitwise_and_def(&scaled, keep_mask, &mut masked)?;
@@ -302,13 +324,14 @@ fn labels_of(
         // plate stands out (text on a large light surface), the text box.
         let (mut plates, mut loose) =
             grow_plates(&closed, keep_mask, &ink, &words, params, fp, PLATE)?;
-        if reading == Reading::BlackHatV && !loose.is_empty() {
+        if let (Reading::BlackHatV, Some(grey_closed), false) =
+            (reading, grey_closed, loose.is_empty())
+        {
             // Departure: V is the brightest channel, so a dim yellow or
             // green plate on a blue surface has the surface's V; in grey
             // (weighted to green and red) it stands out. The text found on
             // V is split again on the closing of grey, with a stricter
             // plate: bright patches of a real pool floor split this way.
-            let grey_closed = shadow_model(pre, fp, Reading::GreyMinusV)?.0;
             let (more, still) = grow_plates(
                 &grey_closed,
                 keep_mask,
