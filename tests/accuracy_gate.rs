@@ -166,3 +166,37 @@ fn sim_runs_closed_loop_and_reports() {
         );
     }
 }
+
+#[test]
+fn legible_plate_in_dark_snowy_water_is_found_through_the_codec() {
+    // Set 7373's corner orbit (1280x720, H.264): a legible dim green plate
+    // in dark, snowy water, where the Weber contrast of noise reached the
+    // ink level over much of the frame and the text's blob merged with it:
+    // label recall 13.3% before the ink level followed the noise, 80% after.
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let s = set.to_str().unwrap();
+    let o = run(&[
+        "synth",
+        "--out",
+        s,
+        "--scenario",
+        "corner_orbit",
+        "--frames",
+        "30",
+        "--seed",
+        "7373",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json = dir.path().join("eval.json");
+    let o = run(&["eval", "--set", s, "--json", json.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let recall = report["overall"]["label_recall"].as_f64().unwrap();
+    assert!(
+        recall >= 0.6,
+        "label recall {recall}\n{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}

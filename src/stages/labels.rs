@@ -242,14 +242,20 @@ fn labels_of(
         imgproc::THRESH_TOZERO,
     )?;
 
+    // Departure: in dim, noisy frames the Weber contrast of sensor noise
+    // on a dark surface reaches the ink level over much of the frame, the
+    // ink density then covers it, and the text's blob merges with all of
+    // it (set 7373's corner orbit: a legible plate missed in every frame;
+    // the contrast's 75th percentile 12 there, 5-6 in clean frames). The
+    // ink level rises to a multiple of that percentile.
+    let mut ink_level = params.label_ink_level * sensitivity;
+    if !params.thesis_method {
+        if let Some(q) = masked_quantile(&masked, keep_mask, 0.75, |_, _| true)? {
+            ink_level = ink_level.max(INK_OVER_NOISE * q);
+        }
+    }
     let mut ink = Mat::default();
-    imgproc::threshold(
-        &cut,
-        &mut ink,
-        params.label_ink_level * sensitivity,
-        255.0,
-        imgproc::THRESH_BINARY,
-    )?;
+    imgproc::threshold(&cut, &mut ink, ink_level, 255.0, imgproc::THRESH_BINARY)?;
     if !params.thesis_method {
         // Strokes are connected; sensor-noise specks above the level are not.
         ink = super::interference::drop_isolated_pixels(&ink)?;
@@ -723,6 +729,12 @@ fn plates_in_window(
     }
     Ok(found)
 }
+
+/// The ink level is at least this many times the 75th percentile of the
+/// frame's Weber black-hat (mostly noise and texture: text covers a small
+/// part of a frame). Visible-label F1 on the tuning sets with 2, 3, 4, 5
+/// and 6: 91.9, 92.0, 93.5, 92.4, 91.1% (without: 91.8%).
+const INK_OVER_NOISE: f64 = 4.0;
 
 /// What a bright component around text must show to be a plate.
 #[derive(Clone, Copy, Debug)]
