@@ -38,6 +38,25 @@ pub const MIN_STRETCH_RANGE: f64 = 64.0;
 /// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
+    let hist = histogram(grey)?;
+    let total: u64 = hist.iter().sum();
+    let percentile = |q: f64| {
+        let target = (q * total as f64) as u64;
+        let mut acc = 0;
+        for (i, n) in hist.iter().enumerate() {
+            acc += n;
+            if acc > target {
+                return i as f64;
+            }
+        }
+        255.0
+    };
+    let (lo, hi) = (percentile(0.01), percentile(0.97));
+    Ok((lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE)))
+}
+
+/// The 256-bin histogram of an 8-bit one-channel image.
+pub fn histogram(grey: &Mat) -> Result<[u64; 256]> {
     // Four interleaved counts: one table serialises on repeated values.
     let mut counts = [[0u32; 256]; 4];
     for y in 0..grey.rows() {
@@ -57,20 +76,7 @@ pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
     for (i, h) in hist.iter_mut().enumerate() {
         *h = counts.iter().map(|c| c[i] as u64).sum();
     }
-    let total: u64 = hist.iter().sum();
-    let percentile = |q: f64| {
-        let target = (q * total as f64) as u64;
-        let mut acc = 0;
-        for (i, n) in hist.iter().enumerate() {
-            acc += n;
-            if acc > target {
-                return i as f64;
-            }
-        }
-        255.0
-    };
-    let (lo, hi) = (percentile(0.01), percentile(0.97));
-    Ok((lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE)))
+    Ok(hist)
 }
 
 pub fn edge_map(

@@ -250,7 +250,7 @@ fn labels_of(
     // ink level rises to a multiple of that percentile.
     let mut ink_level = params.label_ink_level * sensitivity;
     if !params.thesis_method {
-        if let Some(q) = masked_quantile(&masked, keep_mask, 0.75, |_, _| true)? {
+        if let Some(q) = kept_quantile(&masked, keep_mask, 0.75)? {
             ink_level = ink_level.max(INK_OVER_NOISE * q);
         }
     }
@@ -567,6 +567,28 @@ const PLATE_CONTRAST: f64 = 3.0;
 #[derive(Clone, Copy)]
 struct Seeded<'a> {
     keep: &'a Mat,
+}
+
+/// The `q` quantile of `masked` over the pixels `keep` sets, where
+/// `masked` is zero elsewhere (so the others are taken out of bin 0): one
+/// fast histogram of the frame instead of a masked scan.
+fn kept_quantile(masked: &Mat, keep: &Mat, q: f64) -> Result<Option<f64>> {
+    let mut hist = super::edges::histogram(masked)?;
+    let total = masked.total() as u64;
+    let kept = core::count_non_zero(keep)? as u64;
+    hist[0] = hist[0].saturating_sub(total - kept);
+    if kept < 16 {
+        return Ok(None);
+    }
+    let target = (q * kept as f64) as u64;
+    let mut acc = 0;
+    for (i, n) in hist.iter().enumerate() {
+        acc += n;
+        if acc > target {
+            return Ok(Some(i as f64));
+        }
+    }
+    Ok(Some(255.0))
 }
 
 /// The `q` quantile of the values of `img` where `mask` is set and
