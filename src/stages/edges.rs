@@ -40,19 +40,24 @@ pub const MIN_STRETCH_RANGE: f64 = 64.0;
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
     let hist = histogram(grey)?;
     let total: u64 = hist.iter().sum();
-    let percentile = |q: f64| {
-        let target = (q * total as f64) as u64;
-        let mut acc = 0;
-        for (i, n) in hist.iter().enumerate() {
-            acc += n;
-            if acc > target {
-                return i as f64;
-            }
-        }
-        255.0
-    };
-    let (lo, hi) = (percentile(0.01), percentile(0.97));
+    let (lo, hi) = (
+        quantile_of(&hist, total, 0.01),
+        quantile_of(&hist, total, 0.97),
+    );
     Ok((lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE)))
+}
+
+/// The `q` quantile of the `total` values a 256-bin histogram counts.
+pub fn quantile_of(hist: &[u64; 256], total: u64, q: f64) -> f64 {
+    let target = (q * total as f64) as u64;
+    let mut acc = 0;
+    for (i, n) in hist.iter().enumerate() {
+        acc += n;
+        if acc > target {
+            return i as f64;
+        }
+    }
+    255.0
 }
 
 /// The 256-bin histogram of an 8-bit one-channel image.

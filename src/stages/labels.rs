@@ -577,18 +577,7 @@ fn kept_quantile(masked: &Mat, keep: &Mat, q: f64) -> Result<Option<f64>> {
     let total = masked.total() as u64;
     let kept = core::count_non_zero(keep)? as u64;
     hist[0] = hist[0].saturating_sub(total - kept);
-    if kept < 16 {
-        return Ok(None);
-    }
-    let target = (q * kept as f64) as u64;
-    let mut acc = 0;
-    for (i, n) in hist.iter().enumerate() {
-        acc += n;
-        if acc > target {
-            return Ok(Some(i as f64));
-        }
-    }
-    Ok(Some(255.0))
+    Ok((kept >= 16).then(|| super::edges::quantile_of(&hist, kept, q)))
 }
 
 /// The `q` quantile of the values of `img` where `mask` is set and
@@ -609,18 +598,7 @@ fn masked_quantile(
         }
     }
     let total: u64 = hist.iter().sum();
-    if total < 16 {
-        return Ok(None);
-    }
-    let target = (q * total as f64) as u64;
-    let mut acc = 0;
-    for (i, n) in hist.iter().enumerate() {
-        acc += n;
-        if acc > target {
-            return Ok(Some(i as f64));
-        }
-    }
-    Ok(Some(255.0))
+    Ok((total >= 16).then(|| super::edges::quantile_of(&hist, total, q)))
 }
 
 fn plates_in_window(
