@@ -63,8 +63,8 @@ pub struct Metrics {
     /// recall where both exist, and is still defined (as 0) when the tool
     /// found nothing but there was something to find.
     pub label_f1: Option<f64>,
-    /// Faint truth labels (text too dim to see; not in the figures above)
-    /// and how many of them were found.
+    /// Faint truth labels (text too dim to see or under the overlay; not
+    /// in the figures above) and how many of them were found.
     pub label_faint: usize,
     pub label_faint_hits: usize,
     /// F1 with the faint labels counted as labels to find.
@@ -276,7 +276,8 @@ struct TruthFrame {
     lateral_m: Option<f64>,
     structure_visible: bool,
     labels: Vec<[f64; 4]>,
-    /// Optional: labels in view whose text is too faint to see.
+    /// Optional: labels in view whose text cannot be seen (too dim, or
+    /// under the overlay).
     faint_labels: Vec<[f64; 4]>,
     scenario: Option<String>,
 }
@@ -376,8 +377,8 @@ struct LabelScore {
 }
 
 /// Detections matched to the visible labels first; a detection left over
-/// that matches a faint label (text too dim to see, synth's
-/// `faint_labels`) is neither a hit nor a false label, and a faint label
+/// that matches a faint label (text too dim to see or under the overlay,
+/// synth's `faint_labels`) is neither a hit nor a false label, and a faint label
 /// missed is not a miss: scoring them either way would score noise.
 fn score_labels(detections: &[[f64; 4]], visible: &[[f64; 4]], faint: &[[f64; 4]]) -> LabelScore {
     let mut used = vec![false; detections.len()];

@@ -17,8 +17,8 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{
-    beam_extent, corner_at, corner_within, estimate_translation, extend_faded_ends,
-    extend_to_corners, open_end_side, Translation, CORNER_INSET, CORNER_REACH,
+    beam_extent, cornered_ends, estimate_translation, extend_faded_ends, extend_to_corners,
+    open_end_side, Translation, CORNER_REACH,
 };
 use crate::stages::vanishing::{
     least_squares_intersection, refine_vertical_vanishing_point, vertical_vanishing_point,
@@ -514,21 +514,7 @@ fn translation_of(
         BEAM_GAP * h as f64,
     );
     let edge = extend_to_corners(&visible, &vertical_runs, frame.0, frame.1, margin);
-    let cornered =
-        |end: Point| corner_at(end, &vertical_runs, 0.03 * frame.0, CORNER_REACH * frame.1);
-    let cornered_within = |at_start: bool| {
-        corner_within(
-            &visible,
-            at_start,
-            &vertical_runs,
-            CORNER_INSET * frame.0,
-            CORNER_REACH * frame.1,
-        )
-    };
-    let corners = (
-        cornered(visible.start) || cornered_within(true),
-        cornered(visible.end) || cornered_within(false),
-    );
+    let corners = cornered_ends(&visible, &vertical_runs, frame);
     let (edge, reached) = extend_faded_ends(
         &edge,
         &vertical_runs,

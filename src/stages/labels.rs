@@ -219,18 +219,16 @@ fn labels_of(
     // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
     // reads as it does on a bright one; the floor of 40 grey levels keeps
     // noise on dark surfaces from becoming "contrast".
-    let weber;
+    let mut weber = Mat::default();
     let scaled = if params.thesis_method {
         shadowless
     } else {
         let floored = core::max_mat_f64(closed, 40.0)?.to_mat()?;
-        let mut w = Mat::default();
-        core::divide2(shadowless, &floored, &mut w, 255.0, core::CV_8U)?;
-        weber = w;
+        core::divide2(shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
         &weber
     };
     let mut masked = Mat::default();
-    core::bitwise_and_def(&scaled, keep_mask, &mut masked)?;
+    core::bitwise_and_def(scaled, keep_mask, &mut masked)?;
     // Departure: responses below the noise floor are zeroed, or histogram
     // equalisation turns sensor noise on flat surfaces into blobs.
     let mut cut = Mat::default();
@@ -329,24 +327,16 @@ fn labels_of(
         // Departure: the box is the plate, found around its text; where no
         // plate stands out (text on a large light surface), the text box.
         let (mut plates, mut loose) =
-            grow_plates(&closed, keep_mask, &ink, &words, params, fp, PLATE)?;
-        if let (Reading::BlackHatV, Some(grey_closed), false) =
-            (reading, grey_closed, loose.is_empty())
-        {
+            grow_plates(closed, keep_mask, &ink, &words, params, fp, PLATE)?;
+        // Only the cast-proof reading is given grey's closing.
+        if let Some(grey_closed) = grey_closed.filter(|_| !loose.is_empty()) {
             // Departure: V is the brightest channel, so a dim yellow or
             // green plate on a blue surface has the surface's V; in grey
             // (weighted to green and red) it stands out. The text found on
             // V is split again on the closing of grey, with a stricter
             // plate: bright patches of a real pool floor split this way.
-            let (more, still) = grow_plates(
-                &grey_closed,
-                keep_mask,
-                &ink,
-                &loose,
-                params,
-                fp,
-                GREY_PLATE,
-            )?;
+            let (more, still) =
+                grow_plates(grey_closed, keep_mask, &ink, &loose, params, fp, GREY_PLATE)?;
             plates.extend(more);
             loose = still;
         }

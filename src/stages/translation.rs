@@ -265,6 +265,26 @@ pub fn corner_within(
     })
 }
 
+/// A corner line passes within this fraction of the frame width of the
+/// end it meets ([`corner_at`]).
+pub const CORNER_ACROSS: f64 = 0.03;
+
+/// Which ends of `edge` are corners: a corner line meets the end
+/// ([`corner_at`]) or crosses the run just inside it ([`corner_within`]),
+/// and reaches it ([`CORNER_REACH`]).
+pub fn cornered_ends(
+    edge: &Segment,
+    verticals: &[Segment],
+    (width, height): (f64, f64),
+) -> (bool, bool) {
+    let along = CORNER_REACH * height;
+    let cornered = |end: Point, at_start: bool| {
+        corner_at(end, verticals, CORNER_ACROSS * width, along)
+            || corner_within(edge, at_start, verticals, CORNER_INSET * width, along)
+    };
+    (cornered(edge.start, true), cornered(edge.end, false))
+}
+
 /// With one end of the side out of view, the target is put at least this
 /// many hold tolerances from the image centre towards that end.
 pub const OPEN_END_STEP: f64 = 2.0;

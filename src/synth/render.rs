@@ -393,7 +393,6 @@ fn seabed_albedo(env: &Environment, p: [f64; 3]) -> Rgb {
     scale(env.seabed_colour, 0.6 + 0.5 * n + 0.15 * fine)
 }
 
-/// Renders one frame. `module = None` is open water.
 /// The unit ray through an image point, in the vehicle frame.
 fn unit_ray(camera: &Camera, p: Point) -> [f64; 3] {
     let r = camera.ray(p);
@@ -440,6 +439,7 @@ fn grey_of(px: [u8; 3]) -> f64 {
     0.114 * px[0] as f64 + 0.587 * px[1] as f64 + 0.299 * px[2] as f64
 }
 
+/// Renders one frame. `module = None` is open water.
 pub fn render(
     camera: &Camera,
     hfov_deg: f64,
