@@ -95,7 +95,8 @@ pub fn edge_map(
     let mut blurred = Mat::default();
     imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(fp.blur, fp.blur), 0.0)?;
     let mut canny = Mat::default();
-    imgproc::canny_def(&blurred, &mut canny, params.canny_low, params.canny_high)?;
+    let (low, high) = above_grain(&vs, fp.blur, (params.canny_low, params.canny_high), params)?;
+    imgproc::canny_def(&blurred, &mut canny, low, high)?;
     if params.grey_edges {
         // Departure: V - S only shows grey structure against saturated water;
         // under a strong colour cast the module is saturated too and only
@@ -106,12 +107,13 @@ pub fn edge_map(
         let mut grey_edges = Mat::default();
         // Grey holds texture that V - S suppresses: less eager hysteresis
         // than the thesis's (3, 40), which was tuned for V - S.
-        imgproc::canny_def(
-            &grey,
-            &mut grey_edges,
-            params.canny_low.max(8.0),
-            params.canny_high.max(35.0),
+        let (low, high) = above_grain(
+            &stretched,
+            fp.blur,
+            (params.canny_low.max(8.0), params.canny_high.max(35.0)),
+            params,
         )?;
+        imgproc::canny_def(&grey, &mut grey_edges, low, high)?;
         let mut both = Mat::default();
         core::bitwise_or_def(&canny, &grey_edges, &mut both)?;
         canny = both;
@@ -122,6 +124,86 @@ pub fn edge_map(
     let mut edges = Mat::default();
     core::bitwise_and_def(&canny, keep_mask, &mut edges)?;
     Ok(EdgeMap { edges })
+}
+
+/// Canny's hysteresis thresholds for `image` blurred by a Gaussian of
+/// `blur` px, raised to [`GRAIN_LOW`] and [`GRAIN_HIGH`] times the
+/// gradient its grain leaves after the blur (departure). With the fixed
+/// thresholds the grain of a dim or grainy camera passes the low one
+/// everywhere and its peaks the high one: chains traced from every
+/// marine-snow particle and noise peak fill open water with "lines" (14
+/// levels of grain on rendered open water: 400 Hough lines a frame and a
+/// quarter of the frames with guidance). The thresholds of a clean frame
+/// stay as they are.
+fn above_grain(
+    image: &Mat,
+    blur: i32,
+    (low, high): (f64, f64),
+    params: &Params,
+) -> Result<(f64, f64)> {
+    if params.thesis_method {
+        return Ok((low, high));
+    }
+    // OpenCV's sigma for a kernel size; the gradient of blurred white
+    // noise falls with the square of sigma.
+    let sigma = 0.3 * ((blur as f64 - 1.0) * 0.5 - 1.0) + 0.8;
+    let gradient = GRAIN_GRADIENT * (2.0 / sigma.max(0.5)).powi(2) * grain(image)?;
+    Ok((
+        low.max(GRAIN_LOW * gradient),
+        high.max(GRAIN_HIGH * gradient),
+    ))
+}
+
+/// Median Canny gradient (3x3 Sobel, |gx| + |gy|) after a Gaussian blur of
+/// sigma 2 px, per unit of [`grain`]: 0.17-0.20 measured on rendered
+/// frames with grain of 8-22 levels added, where the blurred frame's
+/// gradient is all grain.
+pub const GRAIN_GRADIENT: f64 = 0.2;
+
+/// Canny's low threshold is at least the grain's median gradient.
+pub const GRAIN_LOW: f64 = 1.0;
+
+/// Canny's high threshold is at least 4 times the grain's median
+/// gradient, above its peaks. Rendered sets and the York Urban and
+/// TRANSDEC photographs: grain 0-12 on the contrast-stretched grey image,
+/// which leaves the thresholds as they were; 14 levels of added grain: 80.
+pub const GRAIN_HIGH: f64 = 4.0;
+
+/// The grain of an 8-bit image: the median absolute response of the 3x3
+/// kernel [1 -2 1; -2 4 -2; 1 -2 1] (Immerkaer's noise estimate, with a
+/// median so that edges and texture, which cover less than half of a
+/// frame, do not count) on every 2nd row and column. Zero on flat and
+/// linear ramps; 4 times the standard deviation of white noise.
+pub fn grain(img: &Mat) -> Result<f64> {
+    let (w, h) = (img.cols() as usize, img.rows() as usize);
+    if w < 3 || h < 3 {
+        return Ok(0.0);
+    }
+    let mut hist = [0u64; 4081];
+    let mut n = 0u64;
+    for y in (1..h - 1).step_by(2) {
+        let (a, b, c) = (
+            img.at_row::<u8>(y as i32 - 1)?,
+            img.at_row::<u8>(y as i32)?,
+            img.at_row::<u8>(y as i32 + 1)?,
+        );
+        let p = |r: &[u8], i: usize| r[i] as i32;
+        for x in (1..w - 1).step_by(2) {
+            let edge_rows =
+                p(a, x - 1) - 2 * p(a, x) + p(a, x + 1) + p(c, x - 1) - 2 * p(c, x) + p(c, x + 1);
+            let middle = -2 * p(b, x - 1) + 4 * p(b, x) - 2 * p(b, x + 1);
+            hist[(edge_rows + middle).unsigned_abs() as usize] += 1;
+            n += 1;
+        }
+    }
+    let mut seen = 0;
+    for (v, count) in hist.iter().enumerate() {
+        seen += count;
+        if 2 * seen >= n {
+            return Ok(v as f64);
+        }
+    }
+    Ok(0.0)
 }
 
 /// Keeps the 8-connected edge chains whose bounding box spans at least
@@ -271,6 +353,106 @@ mod tests {
             .points()
             .unwrap()
             .is_empty());
+    }
+
+    /// Uniform grain of +-`amp` levels, seeded.
+    fn grain_image(w: i32, h: i32, base: f64, amp: u64, seed: u64) -> Mat {
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        let mut state = seed;
+        for y in 0..h {
+            for x in 0..w {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let g = ((state >> 33) % (2 * amp + 1)) as f64 - amp as f64;
+                *img.at_2d_mut::<u8>(y, x).unwrap() = (base + g).clamp(0.0, 255.0) as u8;
+            }
+        }
+        img
+    }
+
+    #[test]
+    fn grain_ignores_ramps_and_steps_and_measures_noise() {
+        let mut ramp =
+            Mat::new_rows_cols_with_default(40, 60, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for y in 0..40 {
+            for x in 0..60 {
+                let step = if y >= 20 { 50 } else { 0 };
+                *ramp.at_2d_mut::<u8>(y, x).unwrap() = (3 * x + step) as u8;
+            }
+        }
+        assert_eq!(grain(&ramp).unwrap(), 0.0);
+        // +-25 uniform: standard deviation 14.7, grain about 4 times that.
+        let noisy = grain(&grain_image(200, 100, 128.0, 25, 3)).unwrap();
+        assert!((50.0..=70.0).contains(&noisy), "{noisy}");
+        let params = Params::default();
+        assert_eq!(
+            above_grain(&ramp, 11, (8.0, 35.0), &params).unwrap(),
+            (8.0, 35.0)
+        );
+        let (low, high) = above_grain(
+            &grain_image(200, 100, 128.0, 25, 3),
+            11,
+            (8.0, 35.0),
+            &params,
+        )
+        .unwrap();
+        assert!(
+            low > 8.0 && high > 35.0 && (high - 4.0 * low).abs() < 1e-9,
+            "{low} {high}"
+        );
+        let thesis = Params {
+            thesis_method: true,
+            ..Params::default()
+        };
+        assert_eq!(
+            above_grain(
+                &grain_image(200, 100, 128.0, 25, 3),
+                11,
+                (8.0, 35.0),
+                &thesis
+            )
+            .unwrap(),
+            (8.0, 35.0)
+        );
+    }
+
+    #[test]
+    fn grain_makes_no_edges_where_a_step_still_makes_one() {
+        // Grey water with grain of +-25 levels and a lighter face from
+        // x = 320; bright specks as marine snow.
+        let (w, h) = (640, 360);
+        let grey = grain_image(w, h, 0.0, 25, 7);
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0)).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let base = if x >= 320 { 150.0 } else { 70.0 };
+                let v = (base + *grey.at_2d::<u8>(y, x).unwrap() as f64 - 12.0) as u8;
+                *img.at_2d_mut::<core::Vec3b>(y, x).unwrap() = core::Vec3b::from([v, v, v]);
+            }
+        }
+        for i in 0..40 {
+            let c = core::Point::new(20 + (i * 97) % 280, 15 + (i * 53) % 330);
+            imgproc::circle(&mut img, c, 2, Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
+        }
+        let pre = preprocess(&img).unwrap();
+        let params = Params::default();
+        let fp = params.for_frame(w as u32, h as u32);
+        let keep =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(255.0)).unwrap();
+        let pts = edge_map(&pre, &keep, &params, &fp)
+            .unwrap()
+            .points()
+            .unwrap();
+        let on_step = pts.iter().filter(|p| (p.x - 320.0).abs() <= 4.0).count();
+        let stray = pts.len() - on_step;
+        assert!(
+            on_step >= h as usize * 3 / 4,
+            "{on_step} edge pixels on the step"
+        );
+        assert!(stray < 200, "{stray} edge pixels in the grain");
     }
 
     #[test]
