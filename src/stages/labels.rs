@@ -383,6 +383,14 @@ fn labels_of(
         if !params.thesis_method && letters_in(&ink, r)? < MIN_LETTERS {
             continue;
         }
+        // Departure: without a plate to vouch for it, text must stand
+        // well above the ink level; grain's blobs only just pass it.
+        if !params.thesis_method
+            && core::mean(&Mat::roi(&cut, r)?, &Mat::roi(&ink, r)?)?[0]
+                < LOOSE_TEXT_CONTRAST * ink_level
+        {
+            continue;
+        }
         // The blob is the text; the plate around it has a margin of about
         // a third of the text height (clipped to the frame).
         let pad = if params.thesis_method {
@@ -830,6 +838,13 @@ fn plate_shape(mask: &Mat) -> Result<PlateShape> {
 }
 
 /// A text box without a plate holds at least this many separate strokes.
+/// Text found without a plate is kept only where the mean contrast of
+/// its ink is at least this many times the ink level (departure 41). The
+/// blobs that the grain of a dim camera makes reach 1.45-1.6 times it and
+/// chain into "text lines" (14 levels of added grain: label precision
+/// 22%); a line of text on a light surface stands well above.
+const LOOSE_TEXT_CONTRAST: f64 = 2.0;
+
 const MIN_LETTERS: usize = 4;
 
 /// A plate carries text of at least this many separate strokes (its
@@ -1047,6 +1062,42 @@ mod tests {
         let ix = (b.x + b.w).min(530) - b.x.max(380);
         let iy = (b.y + b.h).min(200) - b.y.max(150);
         assert!(ix > 80 && iy > 25, "{b:?}");
+    }
+
+    #[test]
+    fn text_without_a_plate_must_stand_well_above_the_ink_level() {
+        // Text on a light surface that fills the frame: no plate to find.
+        // Strokes 40 levels below it are 1.5 times the ink level in Weber
+        // contrast, as grain's blobs; 170 below, a plain text box.
+        let text_on_light = |ink: f64| {
+            let mut img =
+                Mat::new_rows_cols_with_default(360, 640, core::CV_8UC3, Scalar::all(190.0))
+                    .unwrap();
+            imgproc::put_text(
+                &mut img,
+                "PV-224",
+                Point::new(220, 190),
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                1.2,
+                Scalar::all(ink),
+                3,
+                imgproc::LINE_8,
+                false,
+            )
+            .unwrap();
+            run(&img)
+        };
+        assert!(
+            text_on_light(150.0).is_empty(),
+            "{:?}",
+            text_on_light(150.0)
+        );
+        let boxes = text_on_light(20.0);
+        assert_eq!(boxes.len(), 1, "{boxes:?}");
+        assert!(
+            boxes[0].x <= 225 && boxes[0].x + boxes[0].w >= 330,
+            "{boxes:?}"
+        );
     }
 
     #[test]
