@@ -512,6 +512,7 @@ fn translation_of(
         &rotation.reference.segment,
         &segments_of(true),
         BEAM_GAP * h as f64,
+        COLLINEAR_RUN * h as f64,
     );
     let edge = extend_to_corners(&visible, &vertical_runs, frame.0, frame.1, margin);
     let corners = cornered_ends(&visible, &vertical_runs, frame);
@@ -536,6 +537,13 @@ fn translation_of(
 /// 1.88, 64 1.59, 32 1.46 (75th percentile 3.75, 3.75, 3.67, 3.90); the
 /// rendered sets' vertical points unchanged by any of these.
 const VP_REFINE_LINES: usize = 64;
+
+/// Farthest an end of another run may lie from the reference's line, as
+/// a fraction of the frame height, for the run to be the same edge (4 px
+/// at 480 rows). 2 px at 480 rows joined none of the runs that H.264 at
+/// CRF 40 splits (sway on sets 4242/6464 so compressed 69.6%); 4 and 6:
+/// 78.6%, every figure of the clean sets and the closed loop unchanged.
+const COLLINEAR_RUN: f64 = 0.008;
 
 /// The widest gap between a beam's two edges, as a fraction of the frame
 /// height (a 0.2 m beam at 1.5 m range and 60 deg field of view, 720 rows:

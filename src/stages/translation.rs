@@ -18,12 +18,23 @@ pub struct Translation {
 /// the same side, but snow, light or texture break one edge's pixels
 /// where the other's go on (or its line, a fraction of a degree off,
 /// leaves the edge pixels); the side reaches as far as either shows.
+/// And by the runs of its own line (both ends within `collinear` px of it)
+/// that continue it across a break of at most `gap` px (departure 42): a
+/// snow particle on the edge, or a stretch that heavy compression smeared,
+/// splits the edge into runs whose fitted lines differ by a few px, and
+/// the reference took the one its Hough line fitted.
 /// Departure from the thesis, which takes one line's run.
-pub fn beam_extent(reference: &Segment, parallels: &[Segment], gap: f64) -> Segment {
+pub fn beam_extent(
+    reference: &Segment,
+    parallels: &[Segment],
+    gap: f64,
+    collinear: f64,
+) -> Segment {
     let line = reference.line;
     let (t0, t1) = (line.along(reference.start), line.along(reference.end));
     let (mut lo, mut hi) = (t0.min(t1), t0.max(t1));
     let (c0, s0) = line.normal();
+    let mut runs = Vec::new();
     for other in parallels {
         let (c, s) = other.line.normal();
         // Normals may point either way: compare the lines' directions.
@@ -31,12 +42,21 @@ pub fn beam_extent(reference: &Segment, parallels: &[Segment], gap: f64) -> Segm
         if cos.acos().to_degrees() > 2.0 {
             continue;
         }
+        let (a, b) = (line.along(other.start), line.along(other.end));
+        let (olo, ohi) = (a.min(b), a.max(b));
+        // Both ends on the reference's line: a run of the same edge.
+        let off = line
+            .signed_distance(other.start)
+            .abs()
+            .max(line.signed_distance(other.end).abs());
+        if off <= collinear {
+            runs.push((olo, ohi));
+            continue;
+        }
         let d = line.signed_distance(other.midpoint()).abs();
         if d > gap || d < 1.0 {
             continue;
         }
-        let (a, b) = (line.along(other.start), line.along(other.end));
-        let (olo, ohi) = (a.min(b), a.max(b));
         let overlap = ohi.min(t0.max(t1)) - olo.max(t0.min(t1));
         if overlap < 0.0 {
             continue;
@@ -44,6 +64,23 @@ pub fn beam_extent(reference: &Segment, parallels: &[Segment], gap: f64) -> Segm
         lo = lo.min(olo);
         hi = hi.max(ohi);
     }
+    // Runs join one after another, each within `gap` of the extent so far.
+    let (first_lo, first_hi) = (t0.min(t1), t0.max(t1));
+    let (mut run_lo, mut run_hi) = (first_lo, first_hi);
+    loop {
+        let before = (run_lo, run_hi);
+        for &(olo, ohi) in &runs {
+            if olo <= run_hi + gap && ohi >= run_lo - gap {
+                run_lo = run_lo.min(olo);
+                run_hi = run_hi.max(ohi);
+            }
+        }
+        if (run_lo, run_hi) == before {
+            break;
+        }
+    }
+    lo = lo.min(run_lo);
+    hi = hi.max(run_hi);
     let mut out = *reference;
     if t0 <= t1 {
         out.start = line.point_at(lo);
@@ -455,13 +492,39 @@ mod tests {
         let pipe = segment(Point::new(0.0, 327.0), Point::new(960.0, 327.0));
         let tilted = segment(Point::new(0.0, 215.0), Point::new(400.0, 245.0));
         let apart = segment(Point::new(840.0, 200.0), Point::new(950.0, 200.0));
-        let out = beam_extent(&reference, &[upper, pipe, tilted, apart, reference], 32.0);
+        let out = beam_extent(
+            &reference,
+            &[upper, pipe, tilted, apart, reference],
+            32.0,
+            4.0,
+        );
         assert!((out.end.x - 8.0).abs() < 0.5, "{:?}", out.end);
         assert!((out.start.x - 830.0).abs() < 0.5, "{:?}", out.start);
         assert!(
             (out.end.y - 227.0).abs() < 0.5,
             "stays on the reference line"
         );
+    }
+
+    #[test]
+    fn runs_of_the_same_line_join_across_a_short_break_only() {
+        // The reference runs 90..600 at y = 227; the same edge goes on
+        // from 620 to 900 after a snow particle (fitted 3.5 px off at one
+        // end), and again from 1000; a run beside it, 5 px lower, is a
+        // parallel edge that does not overlap the reference.
+        let reference = segment(Point::new(90.0, 227.0), Point::new(600.0, 227.0));
+        let on = segment(Point::new(620.0, 230.5), Point::new(900.0, 227.0));
+        let far = segment(Point::new(1000.0, 227.0), Point::new(1200.0, 227.0));
+        let beside = segment(Point::new(610.0, 232.0), Point::new(700.0, 232.0));
+        let out = beam_extent(&reference, &[on, far, beside], 32.0, 4.0);
+        assert!((out.start.x - 90.0).abs() < 0.5, "{:?}", out.start);
+        assert!((out.end.x - 900.0).abs() < 1.0, "{:?}", out.end);
+        let alone = beam_extent(&reference, &[far, beside], 32.0, 4.0);
+        assert!((alone.end.x - 600.0).abs() < 0.5, "{:?}", alone.end);
+        // Chained: a second short break after the first.
+        let next = segment(Point::new(920.0, 227.0), Point::new(990.0, 227.0));
+        let chained = beam_extent(&reference, &[far, next, on], 32.0, 4.0);
+        assert!((chained.end.x - 1200.0).abs() < 1.0, "{:?}", chained.end);
     }
 
     #[test]
