@@ -26,14 +26,18 @@ pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
 }
 
 /// A grey range narrower than this is stretched as if it were this wide
-/// (gain at most about 4x): a flat frame stays flat rather than having its
-/// noise amplified. Tried narrower (more gain): 8x finds the beams of a dark
-/// scene 4-6 grey levels above the water (fresh set 9191's corner orbit,
-/// turn accuracy 37.5% -> 75%) but makes lines of seabed texture in small
-/// noisy frames (CI gate set, 640x360: open-water false structure 0% ->
-/// 42%); 6.4x (40 levels) kept that at 0% but doubled the gate set's yaw
-/// error.
-pub const MIN_STRETCH_RANGE: f64 = 64.0;
+/// (gain at most about 5x): a flat frame stays flat rather than having its
+/// noise amplified. Before the grain floor (departure 40), 32 levels (8x)
+/// found the beams of a dark scene but made lines of seabed texture in
+/// small noisy frames (CI gate set, 640x360: open-water false structure
+/// 0% -> 42%) and 64 (4x) was taken. With the floor (departure 43), hazy
+/// water (sets 4242/6464 through `eq=contrast=0.6:brightness=0.06:
+/// gamma=1.3`) at 64/50/47/44/38 levels: turn 92.8/100/100/100/100%,
+/// sway 87.5/98.2/94.6/100/100%; at CRF 40 sway 78.6/85.7/87.5/92.9/98.2%;
+/// clean sets' sway down to 98.2/98.2/97.1/96.4% below 64 and the gate
+/// set's yaw MAE 0.054/0.063/0.051/0.135/0.167 deg; 32 levels: false
+/// structure on the gate set 50% again.
+pub const MIN_STRETCH_RANGE: f64 = 50.0;
 
 /// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
@@ -296,7 +300,7 @@ mod tests {
         assert_eq!(*out.at_2d::<u8>(10, 10).unwrap(), 255);
         assert_eq!(*out.at_2d::<u8>(10, 90).unwrap(), 0);
         // Nearly flat: the step of 8 levels is at most multiplied by the
-        // gain limit (4x), not made 255.
+        // gain limit (about 5x), not made 255.
         let mut flat =
             Mat::new_rows_cols_with_default(100, 100, core::CV_8UC1, Scalar::all(100.0)).unwrap();
         imgproc::rectangle(
@@ -311,7 +315,9 @@ mod tests {
         let out = stretch_contrast(&flat).unwrap();
         let step =
             *out.at_2d::<u8>(10, 10).unwrap() as i32 - *out.at_2d::<u8>(10, 90).unwrap() as i32;
-        assert!((30..=34).contains(&step), "{step}");
+        let limit = 8.0 * 255.0 / MIN_STRETCH_RANGE;
+        assert!((step as f64 - limit).abs() <= 1.5, "{step} against {limit}");
+        assert!(step < 64, "{step}");
     }
 
     #[test]
