@@ -200,3 +200,61 @@ fn legible_plate_in_dark_snowy_water_is_found_through_the_codec() {
         String::from_utf8_lossy(&o.stdout)
     );
 }
+
+#[test]
+fn grainy_open_water_gives_no_guidance_and_grain_makes_no_labels() {
+    // Rendered open water with uniform grain of +-24 levels on every
+    // pixel (a dim, grainy camera): before Canny's thresholds followed the
+    // grain (departure 40), edge chains traced from every snow particle
+    // made "lines" and two of these six frames got guidance. Nor may the
+    // grain make labels.
+    use opencv::core::Vec3b;
+    use opencv::imgcodecs;
+    use opencv::prelude::*;
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let o = run(&[
+        "synth",
+        "--out",
+        set.to_str().unwrap(),
+        "--scenario",
+        "open_water",
+        "--frames",
+        "6",
+        "--seed",
+        "4242",
+        "--stills",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut state = 4242u64;
+    let mut guided = Vec::new();
+    let mut labelled = 0;
+    for i in 0..6 {
+        let png = set.join("open_water").join(format!("frame_{i:06}.png"));
+        let mut img = imgcodecs::imread_def(png.to_str().unwrap()).unwrap();
+        assert!(!img.empty(), "{}", png.display());
+        for y in 0..img.rows() {
+            for px in img.at_row_mut::<Vec3b>(y).unwrap() {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let g = ((state >> 33) % 49) as i32 - 24;
+                for c in px.iter_mut() {
+                    *c = (*c as i32 + g).clamp(0, 255) as u8;
+                }
+            }
+        }
+        let grainy = dir.path().join(format!("grainy_{i}.png"));
+        write_image(&grainy, &img);
+        let o = run(&["frame", grainy.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let v = json(&o);
+        if v["suggestion"] != "search" {
+            guided.push((i, v["suggestion"].clone()));
+        }
+        labelled += v["labels"].as_array().map_or(0, |l| l.len());
+    }
+    assert!(guided.is_empty(), "guidance in open water: {guided:?}");
+    assert_eq!(labelled, 0, "labels made of grain");
+}
