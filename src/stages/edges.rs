@@ -26,18 +26,19 @@ pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
 }
 
 /// A grey range narrower than this is stretched as if it were this wide
-/// (gain at most about 5x): a flat frame stays flat rather than having its
-/// noise amplified. Before the grain floor (departure 40), 32 levels (8x)
-/// found the beams of a dark scene but made lines of seabed texture in
-/// small noisy frames (CI gate set, 640x360: open-water false structure
+/// (gain at most about 4.6x): a flat frame stays flat rather than having
+/// its noise amplified. Before the grain floor (departure 40), 32 levels
+/// (8x) found the beams of a dark scene but made lines of seabed texture
+/// in small noisy frames (CI gate set, 640x360: open-water false structure
 /// 0% -> 42%) and 64 (4x) was taken. With the floor (departure 43), hazy
 /// water (sets 4242/6464 through `eq=contrast=0.6:brightness=0.06:
-/// gamma=1.3`) at 64/50/47/44/38 levels: turn 92.8/100/100/100/100%,
-/// sway 87.5/98.2/94.6/100/100%; at CRF 40 sway 78.6/85.7/87.5/92.9/98.2%;
-/// clean sets' sway down to 98.2/98.2/97.1/96.4% below 64 and the gate
-/// set's yaw MAE 0.054/0.063/0.051/0.135/0.167 deg; 32 levels: false
-/// structure on the gate set 50% again.
-pub const MIN_STRETCH_RANGE: f64 = 50.0;
+/// gamma=1.3`) at 64/56/50/44 levels: turn 92.8/99.5/100/100%, sway
+/// 87.5/92.9/98.2/100%; at CRF 40 sway 78.6/91.1/85.7/92.9%; but at 50
+/// H.264's block edges in fresh set 8642's open water at CRF 40 became
+/// guidance in 3 of 30 frames (0 at 56 and 64), below 50 the clean sets'
+/// sway fell up to 3 points, and at 32 the gate set's false structure
+/// came back (50%).
+pub const MIN_STRETCH_RANGE: f64 = 56.0;
 
 /// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
@@ -300,7 +301,7 @@ mod tests {
         assert_eq!(*out.at_2d::<u8>(10, 10).unwrap(), 255);
         assert_eq!(*out.at_2d::<u8>(10, 90).unwrap(), 0);
         // Nearly flat: the step of 8 levels is at most multiplied by the
-        // gain limit (about 5x), not made 255.
+        // gain limit (about 4.6x), not made 255.
         let mut flat =
             Mat::new_rows_cols_with_default(100, 100, core::CV_8UC1, Scalar::all(100.0)).unwrap();
         imgproc::rectangle(
