@@ -48,6 +48,7 @@ fn main() -> anyhow::Result<()> {
     let mask = time("interference mask", || {
         interference::interference_mask(&pre, &params, &fp)
     })?;
+    time("grain estimate", || edges::grain(&pre.gray))?;
     let em = time("edges", || edges::edge_map(&pre, &mask, &params, &fp))?;
     time("hough", || hough::hough_lines(&em.edges, &params, &fp))?;
     time("edge points", || em.points())?;
