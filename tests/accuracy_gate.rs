@@ -258,3 +258,87 @@ fn grainy_open_water_gives_no_guidance_and_grain_makes_no_labels() {
     assert!(guided.is_empty(), "guidance in open water: {guided:?}");
     assert_eq!(labelled, 0, "labels made of grain");
 }
+
+#[test]
+fn hazy_water_through_the_codec_still_shows_the_beams() {
+    // Set 6464's random walk with the contrast flattened and lifted (the
+    // look of hazy water: beams 8-12 grey levels above it) and encoded
+    // again: with the grey stretch capped at 4x the beams' edges fell
+    // below Canny's threshold in a quarter of the frames (turn accuracy
+    // 76.7% through MPEG-4 part 2 before departure 43, 100% with it).
+    use opencv::core::{Mat, Size};
+    use opencv::prelude::*;
+    use opencv::videoio::{self, VideoCapture, VideoWriter};
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let o = run(&[
+        "synth",
+        "--out",
+        set.to_str().unwrap(),
+        "--scenario",
+        "random_walk",
+        "--frames",
+        "30",
+        "--seed",
+        "6464",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let hazy = dir.path().join("hazy");
+    std::fs::create_dir(&hazy).unwrap();
+    std::fs::copy(
+        set.join("random_walk.gt.jsonl"),
+        hazy.join("random_walk.gt.jsonl"),
+    )
+    .unwrap();
+    // Contrast 0.6 about mid-grey, lifted by 15 levels, gamma 1.3.
+    let lut: Vec<u8> = (0..256)
+        .map(|v| {
+            let flat = (0.6 * (v as f64 / 255.0 - 0.5) + 0.5 + 0.06).clamp(0.0, 1.0);
+            (255.0 * flat.powf(1.0 / 1.3)).round() as u8
+        })
+        .collect();
+    let mut cap = VideoCapture::from_file(
+        set.join("random_walk.mp4").to_str().unwrap(),
+        videoio::CAP_FFMPEG,
+    )
+    .unwrap();
+    let mut writer = VideoWriter::new_with_backend(
+        hazy.join("random_walk.mp4").to_str().unwrap(),
+        videoio::CAP_FFMPEG,
+        VideoWriter::fourcc('m', 'p', '4', 'v').unwrap(),
+        12.0,
+        Size::new(1280, 720),
+        true,
+    )
+    .unwrap();
+    assert!(writer.is_opened().unwrap());
+    let mut frame = Mat::default();
+    let mut frames = 0;
+    while cap.read(&mut frame).unwrap() && !frame.empty() {
+        let bytes = frame.data_bytes_mut().unwrap();
+        for b in bytes.iter_mut() {
+            *b = lut[*b as usize];
+        }
+        writer.write(&frame).unwrap();
+        frames += 1;
+    }
+    writer.release().unwrap();
+    assert_eq!(frames, 30);
+    let json = dir.path().join("eval.json");
+    let o = run(&[
+        "eval",
+        "--set",
+        hazy.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let turn = report["overall"]["turn_accuracy"].as_f64().unwrap();
+    assert!(
+        turn >= 0.85,
+        "turn accuracy {turn}\n{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
