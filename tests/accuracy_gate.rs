@@ -212,21 +212,7 @@ fn grainy_open_water_gives_no_guidance_and_grain_makes_no_labels() {
     use opencv::imgcodecs;
     use opencv::prelude::*;
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
-    let o = run(&[
-        "synth",
-        "--out",
-        set.to_str().unwrap(),
-        "--scenario",
-        "open_water",
-        "--frames",
-        "6",
-        "--seed",
-        "4242",
-        "--stills",
-        "-q",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let set = render(dir.path(), "open_water", 6, 4242, &["--stills"]);
     let mut state = 4242u64;
     let mut guided = Vec::new();
     let mut labelled = 0;
@@ -270,20 +256,7 @@ fn hazy_water_through_the_codec_still_shows_the_beams() {
     use opencv::prelude::*;
     use opencv::videoio::{self, VideoCapture, VideoWriter};
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
-    let o = run(&[
-        "synth",
-        "--out",
-        set.to_str().unwrap(),
-        "--scenario",
-        "random_walk",
-        "--frames",
-        "30",
-        "--seed",
-        "6464",
-        "-q",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let set = render(dir.path(), "random_walk", 30, 6464, &[]);
     let hazy = dir.path().join("hazy");
     std::fs::create_dir(&hazy).unwrap();
     std::fs::copy(
@@ -341,4 +314,33 @@ fn hazy_water_through_the_codec_still_shows_the_beams() {
         "turn accuracy {turn}\n{}",
         String::from_utf8_lossy(&o.stdout)
     );
+}
+
+/// `synth` of one scenario into `dir/set` (1280x720), checked; the set's
+/// folder.
+fn render(
+    dir: &std::path::Path,
+    scenario: &str,
+    frames: u32,
+    seed: u64,
+    extra: &[&str],
+) -> std::path::PathBuf {
+    let set = dir.join("set");
+    let (frames, seed) = (frames.to_string(), seed.to_string());
+    let mut args = vec![
+        "synth",
+        "--out",
+        set.to_str().unwrap(),
+        "--scenario",
+        scenario,
+        "--frames",
+        &frames,
+        "--seed",
+        &seed,
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    set
 }
