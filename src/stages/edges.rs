@@ -52,8 +52,8 @@ pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
     Ok((lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE)))
 }
 
-/// The `q` quantile of the `total` values a 256-bin histogram counts.
-pub fn quantile_of(hist: &[u64; 256], total: u64, q: f64) -> f64 {
+/// The `q` quantile of the `total` values a histogram counts (bin = value).
+pub fn quantile_of(hist: &[u64], total: u64, q: f64) -> f64 {
     let target = (q * total as f64) as u64;
     let mut acc = 0;
     for (i, n) in hist.iter().enumerate() {
@@ -62,7 +62,7 @@ pub fn quantile_of(hist: &[u64; 256], total: u64, q: f64) -> f64 {
             return i as f64;
         }
     }
-    255.0
+    hist.len().saturating_sub(1) as f64
 }
 
 /// The 256-bin histogram of an 8-bit one-channel image.
@@ -201,14 +201,7 @@ pub fn grain(img: &Mat) -> Result<f64> {
             n += 1;
         }
     }
-    let mut seen = 0;
-    for (v, count) in hist.iter().enumerate() {
-        seen += count;
-        if 2 * seen >= n {
-            return Ok(v as f64);
-        }
-    }
-    Ok(0.0)
+    Ok(quantile_of(&hist, n, 0.5))
 }
 
 /// Keeps the 8-connected edge chains whose bounding box spans at least

@@ -837,7 +837,6 @@ fn plate_shape(mask: &Mat) -> Result<PlateShape> {
     })
 }
 
-/// A text box without a plate holds at least this many separate strokes.
 /// Text found without a plate is kept only where the mean contrast of
 /// its ink is at least this many times the ink level (departure 41). The
 /// blobs that the grain of a dim camera makes reach 1.45-1.6 times it and
@@ -845,6 +844,7 @@ fn plate_shape(mask: &Mat) -> Result<PlateShape> {
 /// 22%); a line of text on a light surface stands well above.
 const LOOSE_TEXT_CONTRAST: f64 = 2.0;
 
+/// A text box without a plate holds at least this many separate strokes.
 const MIN_LETTERS: usize = 4;
 
 /// A plate carries text of at least this many separate strokes (its

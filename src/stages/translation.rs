@@ -65,8 +65,7 @@ pub fn beam_extent(
         hi = hi.max(ohi);
     }
     // Runs join one after another, each within `gap` of the extent so far.
-    let (first_lo, first_hi) = (t0.min(t1), t0.max(t1));
-    let (mut run_lo, mut run_hi) = (first_lo, first_hi);
+    let (mut run_lo, mut run_hi) = (t0.min(t1), t0.max(t1));
     loop {
         let before = (run_lo, run_hi);
         for &(olo, ohi) in &runs {
