@@ -20,6 +20,12 @@ pub struct EdgeProfile {
     pub centre: f64,
     /// Mean of the band on the normal's positive side.
     pub above: f64,
+    /// How far the mean cross-section within `near` px of the line leaves
+    /// the range between the two sides' means, at its extreme (0 when it
+    /// stays within). Canny puts the edges of a thin line on its flanks,
+    /// a blur width from its crest, and the refined line follows one of
+    /// them: the centre band then misses the crest, which this finds.
+    pub excursion: f64,
     /// Samples taken on each side.
     pub samples: usize,
 }
@@ -36,9 +42,12 @@ impl EdgeProfile {
     }
 
     /// A thin line on one surface rather than the border of two: its
-    /// centre departs from both sides by more than the sides differ.
+    /// centre departs from both sides by more than the sides differ, or
+    /// (departure 44) its crest beside the line stands beyond both sides
+    /// by more than that. A step's cross-section runs from one side's
+    /// level to the other's and leaves that range only by its ringing.
     pub fn is_ridge(&self) -> bool {
-        self.samples > 0 && self.ridge() > self.step()
+        self.samples > 0 && (self.ridge() > self.step() || self.excursion > self.step())
     }
 
     /// The border of two surfaces: not a ridge, and the sides differ by at
@@ -72,6 +81,7 @@ pub fn edge_profile(
         below: 0.0,
         centre: 0.0,
         above: 0.0,
+        excursion: 0.0,
         samples: 0,
     };
     if length < 1.0 || w == 0 || h == 0 {
@@ -91,6 +101,10 @@ pub fn edge_profile(
             .map(|v| *v as f64)
     };
     let steps = length.floor() as usize;
+    // Whole-pixel offsets inside the near band, for the cross-section.
+    let reach = near.floor().max(0.0) as i32;
+    let offsets = (2 * reach + 1) as usize;
+    let mut section = vec![0.0; offsets];
     // Mean of the samples at offsets a..=b along the normal from (px, py).
     let band = |px: f64, py: f64, a: f64, b: f64| -> Option<f64> {
         let n = (b - a).ceil().max(1.0) as usize;
@@ -118,6 +132,15 @@ pub fn edge_profile(
         ) else {
             continue;
         };
+        let cross: Option<Vec<f64>> = (-reach..=reach)
+            .map(|o| at(px + nx * o as f64, py + ny * o as f64))
+            .collect();
+        let Some(cross) = cross else {
+            continue;
+        };
+        for (acc, v) in section.iter_mut().zip(&cross) {
+            *acc += v;
+        }
         sb += below;
         sa += above;
         sc += centre;
@@ -130,6 +153,15 @@ pub fn edge_profile(
     profile.above = sa / nb as f64;
     profile.centre = sc / nb as f64;
     profile.samples = nb;
+    let (low, high) = (
+        profile.below.min(profile.above),
+        profile.below.max(profile.above),
+    );
+    profile.excursion = section
+        .iter()
+        .map(|v| v / nb as f64)
+        .map(|v| (v - high).max(low - v).max(0.0))
+        .fold(0.0, f64::max);
     Ok(profile)
 }
 
@@ -180,6 +212,58 @@ mod tests {
         let groove = edge_profile(&img, &segment(25.0, 200.0), 1.0, 4.0, 10.0).unwrap();
         assert!(groove.is_ridge(), "{groove:?}");
         assert!(groove.step() < 1.0 && groove.ridge() > 15.0, "{groove:?}");
+    }
+
+    /// A 3-px bright line on a gently shaded surface, seen along a line
+    /// 2 px beside its crest (where Canny puts the flank's edge after the
+    /// blur): its centre band misses the crest and the shading makes a
+    /// step, but the crest stands beyond both sides (real pool frame
+    /// 1500.jpg: a rope taken as the reference edge). A blurred step with
+    /// a little ringing stays a surface edge.
+    #[test]
+    fn a_thin_line_seen_from_its_flank_is_a_ridge_a_ringing_step_is_not() {
+        let (w, h) = (200, 60);
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for y in 0..h {
+            // 0.5 levels of shading per row, and the line at rows 29-31.
+            let base = 100.0 + 0.5 * y as f64;
+            let v = if (29..=31).contains(&y) {
+                base + 16.0
+            } else {
+                base
+            };
+            for x in 0..w {
+                *img.at_2d_mut::<u8>(y, x).unwrap() = v.round() as u8;
+            }
+        }
+        let flank = edge_profile(&img, &segment(28.0, w as f64), 0.75, 3.0, 7.5).unwrap();
+        assert!(
+            flank.ridge() < flank.step(),
+            "the old test alone passes it: {flank:?}"
+        );
+        assert!(
+            flank.excursion > flank.step() && flank.is_ridge(),
+            "{flank:?}"
+        );
+
+        for y in 0..h {
+            // A step of 60 levels over 4 rows with 10% overshoot each side.
+            let v = match y {
+                ..=27 => 80.0,
+                28 => 74.0,
+                29 => 95.0,
+                30 => 125.0,
+                31 => 146.0,
+                _ => 140.0,
+            };
+            for x in 0..w {
+                *img.at_2d_mut::<u8>(y, x).unwrap() = v as u8;
+            }
+        }
+        let step = edge_profile(&img, &segment(29.5, w as f64), 0.75, 3.0, 7.5).unwrap();
+        assert!(step.excursion > 0.0 && !step.is_ridge(), "{step:?}");
+        assert!(step.is_surface_edge(), "{step:?}");
     }
 
     #[test]
