@@ -99,35 +99,14 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
             aa,
             0,
         )?;
-        let text = format!(
+        let angle = format!("angle {:+.1} deg", r.image_angle_deg);
+        let turn = format!(
             "psi {:+.1}  turn {:+.1} deg",
             r.psi_deg, r.yaw_correction_deg
         );
-        // Beside the thesis's circle, clear of the side arrows.
-        let at = P::new(cx + w / 6.0 + 10.0 * k, cy - 10.0 * k);
-        imgproc::put_text(
-            image,
-            &format!("angle {:+.1} deg", r.image_angle_deg),
-            pt(at),
-            font,
-            0.7 * k,
-            colour(GREEN),
-            thick - 1,
-            aa,
-            false,
-        )?;
-        let at2 = P::new(at.x, at.y + 28.0 * k);
-        imgproc::put_text(
-            image,
-            &text,
-            pt(at2),
-            font,
-            0.55 * k,
-            colour(GREEN),
-            thin,
-            aa,
-            false,
-        )?;
+        for (text, spot) in angle_block(w, cx, cy, k, [&angle, &turn])? {
+            spot.put(image, &text, GREEN)?;
+        }
     }
 
     if let Some(t) = &a.translation {
@@ -184,17 +163,8 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
             imgproc::arrowed_line(image, pt(back), pt(edge), colour(RED), thick, aa, 0, 0.4)?;
         }
         let text = format!("VP ({:.0}, {:.0})", vp.x, vp.y);
-        imgproc::put_text(
-            image,
-            &text,
-            pt(P::new(cx + 8.0 * k, h - 16.0 * k)),
-            font,
-            0.6 * k,
-            colour(RED),
-            thin,
-            aa,
-            false,
-        )?;
+        let spot = vp_spot(&text, caption, w, h, cx, k)?;
+        spot.put(image, &text, RED)?;
     }
 
     for b in &a.labels {
@@ -208,27 +178,176 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
         )?;
     }
 
-    draw_suggestion(image, a.suggestion, w, h, k)?;
-    let mut base = 0;
-    let size = imgproc::get_text_size(caption, font, 0.6 * k, thin, &mut base)?;
-    let at = P::new(w - size.width as f64 - 14.0 * k, h - 16.0 * k);
-    imgproc::put_text(
-        image,
-        caption,
-        pt(at),
-        font,
-        0.6 * k,
-        colour(WHITE),
-        thin,
-        aa,
-        false,
-    )?;
+    draw_suggestion(image, a.suggestion, w, h, cx, k)?;
+    caption_spot(caption, w, h, k)?.put(image, caption, WHITE)?;
     Ok(())
 }
 
-fn draw_suggestion(image: &mut Mat, s: Suggestion, w: f64, h: f64, k: f64) -> Result<()> {
-    let font = imgproc::FONT_HERSHEY_SIMPLEX;
-    let aa = imgproc::LINE_AA;
+/// Where one text goes: baseline origin, font scale and stroke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct TextSpot {
+    origin: P,
+    scale: f64,
+    thickness: i32,
+}
+
+const FONT: i32 = imgproc::FONT_HERSHEY_SIMPLEX;
+
+impl TextSpot {
+    fn new(origin: P, scale: f64, thickness: i32) -> Self {
+        TextSpot {
+            origin,
+            scale,
+            thickness,
+        }
+    }
+
+    /// The pixels `text` covers here, descenders included.
+    fn area(&self, text: &str) -> Result<Rect> {
+        let mut base = 0;
+        let size = imgproc::get_text_size(text, FONT, self.scale, self.thickness, &mut base)?;
+        let o = pt(self.origin);
+        Ok(Rect::new(
+            o.x,
+            o.y - size.height - self.thickness,
+            size.width + self.thickness,
+            size.height + base + 2 * self.thickness,
+        ))
+    }
+
+    fn put(&self, image: &mut Mat, text: &str, c: (f64, f64, f64)) -> Result<()> {
+        imgproc::put_text(
+            image,
+            text,
+            pt(self.origin),
+            FONT,
+            self.scale,
+            colour(c),
+            self.thickness,
+            imgproc::LINE_AA,
+            false,
+        )?;
+        Ok(())
+    }
+}
+
+fn stroke(k: f64, px: f64) -> i32 {
+    ((px * k).round() as i32).max(1)
+}
+
+/// Width of the rotate arrows at the frame's sides (their shape's 125 px
+/// at 720 rows, and a margin): texts beside the circle stay clear of it.
+const ARROW_ZONE: f64 = 135.0;
+
+/// The angle and turn texts beside the thesis's circle, right of it and
+/// clear of the rotate arrow: on narrow frames (4:3, portrait) the font
+/// shrinks to fit, down to half size, and then the block moves left.
+fn angle_block<'a>(
+    w: f64,
+    cx: f64,
+    cy: f64,
+    k: f64,
+    texts: [&'a String; 2],
+) -> Result<Vec<(&'a String, TextSpot)>> {
+    let x0 = cx + w / 6.0 + 10.0 * k;
+    let limit = w - ARROW_ZONE * k;
+    let spots = |fit: f64, x: f64| {
+        [
+            TextSpot::new(
+                P::new(x, cy - 10.0 * k),
+                0.7 * k * fit,
+                stroke(k, 3.0).max(2) - 1,
+            ),
+            TextSpot::new(P::new(x, cy), 0.55 * k * fit, stroke(k, 1.0)),
+        ]
+    };
+    let widest = |s: &[TextSpot; 2]| -> Result<f64> {
+        Ok(s.iter()
+            .zip(texts)
+            .map(|(spot, t)| spot.area(t).map(|r| r.width))
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .max()
+            .unwrap_or(0) as f64)
+    };
+    let room = (limit - x0).max(1.0);
+    let fit = (room / widest(&spots(1.0, x0))?).clamp(0.5, 1.0);
+    let needed = widest(&spots(fit, x0))?;
+    let x = if needed > room {
+        (limit - needed).max(0.0)
+    } else {
+        x0
+    };
+    // The second line just below the first's descenders, at any size.
+    let [first, mut second] = spots(fit, x);
+    let above = first.area(texts[0])?;
+    let own = TextSpot::new(P::new(0.0, 0.0), second.scale, second.thickness).area(texts[1])?;
+    second.origin.y = (above.y + above.height + 2 * stroke(k, 1.0) - own.y) as f64;
+    Ok(texts.into_iter().zip([first, second]).collect())
+}
+
+/// The caption (frame number and time, or file name) in the bottom-right
+/// corner.
+fn caption_spot(caption: &str, w: f64, h: f64, k: f64) -> Result<TextSpot> {
+    let probe = TextSpot::new(P::new(0.0, 0.0), 0.6 * k, stroke(k, 1.0));
+    let width = probe.area(caption)?.width as f64;
+    Ok(TextSpot::new(
+        P::new((w - width - 14.0 * k).max(0.0), h - 16.0 * k),
+        probe.scale,
+        probe.thickness,
+    ))
+}
+
+/// The vanishing point's coordinates at the bottom, right of the centre
+/// line and of an arrow that marks a point below the frame; a line higher
+/// where the caption would cover them.
+fn vp_spot(text: &str, caption: &str, w: f64, h: f64, cx: f64, k: f64) -> Result<TextSpot> {
+    let mut low = TextSpot::new(P::new(cx + 24.0 * k, h - 16.0 * k), 0.6 * k, stroke(k, 1.0));
+    let width = low.area(text)?.width as f64;
+    low.origin.x = low.origin.x.min(w - width - 4.0 * k).max(0.0);
+    let cap = caption_spot(caption, w, h, k)?.area(caption)?;
+    if (low.area(text)? & cap).area() == 0 {
+        return Ok(low);
+    }
+    Ok(TextSpot {
+        origin: P::new(low.origin.x, h - 44.0 * k),
+        ..low
+    })
+}
+
+fn draw_suggestion(image: &mut Mat, s: Suggestion, w: f64, h: f64, cx: f64, k: f64) -> Result<()> {
+    let (arrow, text, spot) = suggestion_layout(s, w, h, cx, k)?;
+    let c = if s == Suggestion::Search {
+        ORANGE
+    } else {
+        GREEN
+    };
+    if let Some(points) = arrow {
+        let mut polys: Vector<Vector<Point>> = Vector::new();
+        polys.push(points);
+        imgproc::fill_poly(
+            image,
+            &polys,
+            colour(c),
+            imgproc::LINE_AA,
+            0,
+            Point::new(0, 0),
+        )?;
+    }
+    spot.put(image, &text, c)
+}
+
+/// The suggestion's arrow (the thesis's turn arrow at the side, or a
+/// sideways one lower down) and its word: above a turn arrow, beside a
+/// move arrow, at the top right of the centre line for hold and search
+/// (clear of the angle texts and of a vanishing-point marker).
+fn suggestion_layout(
+    s: Suggestion,
+    w: f64,
+    h: f64,
+    cx: f64,
+    k: f64,
+) -> Result<(Option<Vector<Point>>, String, TextSpot)> {
     let ym = h / 2.0;
     // The thesis's side arrow, pointing up at the frame edge: mirrored for right.
     let left_arrow = [
@@ -261,46 +380,101 @@ fn draw_suggestion(image: &mut Mat, s: Suggestion, w: f64, h: f64, k: f64) -> Re
             })
             .collect()
     };
-    let (points, text_at) = match s {
+    let text = s.as_str().to_uppercase().replace('_', " ");
+    let probe = TextSpot::new(P::new(0.0, 0.0), 0.9 * k, stroke(k, 2.0));
+    let width = probe.area(&text)?.width as f64;
+    let at = |x: f64, y: f64| TextSpot {
+        origin: P::new(x, y),
+        ..probe
+    };
+    let right_aligned = (w - width - 10.0 * k).max(0.0);
+    Ok(match s {
         Suggestion::RotateLeft => (
             Some(poly(&left_arrow, false, ym)),
-            P::new(10.0 * k, ym + 30.0 * k),
+            text,
+            at(10.0 * k, ym - 142.0 * k),
         ),
         Suggestion::RotateRight => (
             Some(poly(&left_arrow, true, ym)),
-            P::new(w - 240.0 * k, ym + 30.0 * k),
+            text,
+            at(right_aligned, ym - 142.0 * k),
         ),
         Suggestion::MoveLeft => (
             Some(poly(&side_arrow, false, h * 0.8)),
-            P::new(10.0 * k, h * 0.8 + 60.0 * k),
+            text,
+            at(10.0 * k, h * 0.8 + 60.0 * k),
         ),
         Suggestion::MoveRight => (
             Some(poly(&side_arrow, true, h * 0.8)),
-            P::new(w - 200.0 * k, h * 0.8 + 60.0 * k),
+            text,
+            at(right_aligned, h * 0.8 + 60.0 * k),
         ),
-        Suggestion::Hold | Suggestion::Search => (None, P::new(w / 2.0 - 60.0 * k, 40.0 * k)),
-    };
-    let c = if s == Suggestion::Search {
-        ORANGE
-    } else {
-        GREEN
-    };
-    if let Some(points) = points {
-        let mut polys: Vector<Vector<Point>> = Vector::new();
-        polys.push(points);
-        imgproc::fill_poly(image, &polys, colour(c), aa, 0, Point::new(0, 0))?;
+        Suggestion::Hold | Suggestion::Search => (None, text, at(cx + 24.0 * k, 40.0 * k)),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bounds(points: &Vector<Point>) -> Rect {
+        imgproc::bounding_rect(points).unwrap()
     }
-    let thickness = ((2.0 * k).round() as i32).max(1);
-    imgproc::put_text(
-        image,
-        &s.as_str().to_uppercase().replace('_', " "),
-        pt(text_at),
-        font,
-        0.9 * k,
-        colour(c),
-        thickness,
-        aa,
-        false,
-    )?;
-    Ok(())
+
+    /// Every text and arrow drawn at fixed places stays inside the frame
+    /// and clear of the others, for every suggestion and the longest texts
+    /// (a rotate-right word once covered the turn text on 720p frames).
+    #[test]
+    fn fixed_texts_and_arrows_never_overlap() {
+        let angle = "angle -88.8 deg".to_string();
+        let turn = "psi -88.8  turn +88.8 deg".to_string();
+        let vp = "VP (-123456, -123456)";
+        let caption = "frame 123456  12345.67 s";
+        let sizes = [
+            (1920.0, 1080.0),
+            (1280.0, 720.0),
+            (853.0, 480.0),
+            (640.0, 480.0),
+            (640.0, 360.0),
+            (492.0, 360.0),
+            (320.0, 240.0),
+            (720.0, 1280.0),
+        ];
+        for (w, h) in sizes {
+            let k = (h / 720.0f64).max(0.3);
+            let (cx, cy) = (w / 2.0, h / 2.0);
+            for s in Suggestion::ALL {
+                let mut boxes: Vec<(String, Rect)> = Vec::new();
+                for (text, spot) in angle_block(w, cx, cy, k, [&angle, &turn]).unwrap() {
+                    boxes.push((text.clone(), spot.area(text).unwrap()));
+                }
+                let (arrow, word, spot) = suggestion_layout(s, w, h, cx, k).unwrap();
+                boxes.push((word.clone(), spot.area(&word).unwrap()));
+                if let Some(a) = arrow {
+                    boxes.push(("arrow".into(), bounds(&a)));
+                }
+                boxes.push((
+                    vp.into(),
+                    vp_spot(vp, caption, w, h, cx, k).unwrap().area(vp).unwrap(),
+                ));
+                let cap = caption_spot(caption, w, h, k).unwrap();
+                boxes.push((caption.into(), cap.area(caption).unwrap()));
+                let frame = Rect::new(0, 0, w as i32, h as i32);
+                for (i, (name, r)) in boxes.iter().enumerate() {
+                    assert_eq!(
+                        (*r & frame),
+                        *r,
+                        "{name} leaves the {w}x{h} frame ({s:?}): {r:?}"
+                    );
+                    for (other, q) in &boxes[i + 1..] {
+                        assert_eq!(
+                            (*r & *q).area(),
+                            0,
+                            "{name} {r:?} overlaps {other} {q:?} at {w}x{h} ({s:?})"
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
