@@ -326,8 +326,16 @@ fn labels_of(
     } else {
         // Departure: the box is the plate, found around its text; where no
         // plate stands out (text on a large light surface), the text box.
+        let source = match reading {
+            Reading::GreyMinusV => &pre.gray,
+            Reading::BlackHatV => &pre.v,
+        };
+        let rule = PlateRule {
+            veil: veil(source, &words)?,
+            ..PLATE
+        };
         let (mut plates, mut loose) =
-            grow_plates(closed, keep_mask, &ink, &words, params, fp, PLATE)?;
+            grow_plates(closed, keep_mask, &ink, &words, params, fp, rule)?;
         // Only the cast-proof reading is given grey's closing.
         if let Some(grey_closed) = grey_closed.filter(|_| !loose.is_empty()) {
             // Departure: V is the brightest channel, so a dim yellow or
@@ -335,8 +343,18 @@ fn labels_of(
             // (weighted to green and red) it stands out. The text found on
             // V is split again on the closing of grey, with a stricter
             // plate: bright patches of a real pool floor split this way.
-            let (more, still) =
-                grow_plates(grey_closed, keep_mask, &ink, &loose, params, fp, GREY_PLATE)?;
+            let (more, still) = grow_plates(
+                grey_closed,
+                keep_mask,
+                &ink,
+                &loose,
+                params,
+                fp,
+                PlateRule {
+                    veil: veil(&pre.gray, &loose)?,
+                    ..GREY_PLATE
+                },
+            )?;
             plates.extend(more);
             loose = still;
         }
@@ -570,6 +588,29 @@ struct Seeded<'a> {
 /// The `q` quantile of `masked` over the pixels `keep` sets, where
 /// `masked` is zero elsewhere (so the others are taken out of bin 0): one
 /// fast histogram of the frame instead of a masked scan.
+/// The veiling light of hazy water: the frame's darkest percentile of
+/// `source` above [`VEIL_BASE`], light that every surface carries
+/// whatever its own shade (backscatter between camera and scene). A plate's least contrast is a
+/// tenth of the light it stands in above this veil (departure 45): in
+/// haze both plate and surface rise by it, and their difference shrinks.
+/// Only measured where there are `words` to find plates for.
+fn veil(source: &Mat, words: &[Rect]) -> Result<f64> {
+    if words.is_empty() {
+        return Ok(0.0);
+    }
+    let hist = super::edges::histogram(source)?;
+    let darkest = super::edges::quantile_of(&hist, source.total() as u64, 0.01);
+    Ok((darkest - VEIL_BASE).max(0.0))
+}
+
+/// Dark levels up to this are the scene's own shades (shadows, dark
+/// seabed, the label stage's floor of 40 for contrast on dark surfaces):
+/// the darkest percentile of the rendered sets' clean frames is 8-36, of
+/// the hazy variant and of the TRANSDEC pool 101-124. Counted from 0, the
+/// veil let grain's blobs pass as plates (14 levels of grain on four sets:
+/// false labels 27 -> 54) and cost a false label on the CI gate set.
+const VEIL_BASE: f64 = 40.0;
+
 fn kept_quantile(masked: &Mat, keep: &Mat, q: f64) -> Result<Option<f64>> {
     let mut hist = super::edges::histogram(masked)?;
     let total = masked.total() as u64;
@@ -693,7 +734,7 @@ fn plates_in_window(
         if box_area <= 0.0 || area < 0.25 * box_area || shared < 0.2 * word_area {
             continue;
         }
-        if part.mean() - dark_mean < PLATE_CONTRAST.max(0.1 * level) {
+        if part.mean() - dark_mean < PLATE_CONTRAST.max(0.1 * (level - rule.veil).max(0.0)) {
             continue;
         }
         if ink_fraction(&ink_window, r)? < params.label_min_ink {
@@ -742,11 +783,15 @@ struct PlateRule {
     min_letters: usize,
     /// Least fill of its turned rectangle (see [`MIN_RECTANGULARITY`]).
     min_fill: f64,
+    /// The frame's veiling light in the split image's levels (see
+    /// [`veil`]); 0 in the constants, set per frame.
+    veil: f64,
 }
 
 const PLATE: PlateRule = PlateRule {
     min_letters: MIN_PLATE_LETTERS,
     min_fill: MIN_RECTANGULARITY,
+    veil: 0.0,
 };
 
 /// The second split on grey (departure 37). As lenient as [`PLATE`], it
@@ -755,6 +800,7 @@ const PLATE: PlateRule = PlateRule {
 const GREY_PLATE: PlateRule = PlateRule {
     min_letters: MIN_PLATE_LETTERS + 1,
     min_fill: 0.7,
+    veil: 0.0,
 };
 
 /// Ink and noise levels of the plate-only reading, relative to the
@@ -1045,6 +1091,42 @@ mod tests {
             0.9,
             Scalar::new(32.0, 20.0, 6.0, 0.0),
             2,
+            imgproc::LINE_AA,
+            false,
+        )
+        .unwrap();
+        let found = run(&img);
+        assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
+    }
+
+    /// Hazy water adds a veil of light: plate and surface both rise and
+    /// their difference shrinks. Measured on set 4242's close-up through
+    /// `eq=contrast=0.6:brightness=0.06:gamma=1.3` (legible, missed):
+    /// plate 125, surface 114.5, the frame's darkest 1% at 106; the plate
+    /// stood less than a tenth of its light above the surface, but well
+    /// above it measured from the veil.
+    #[test]
+    fn plate_in_hazy_water_is_found() {
+        let plate = Rect::new(300, 120, 190, 50);
+        let mut img = plate_on(Scalar::all(114.0), plate, Scalar::all(125.0));
+        // The darkest corner of the frame, at the veil.
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(0, 300, 100, 60),
+            Scalar::all(106.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        imgproc::put_text(
+            &mut img,
+            "CV-624",
+            Point::new(318, 158),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            1.0,
+            Scalar::all(98.0),
+            3,
             imgproc::LINE_AA,
             false,
         )
