@@ -146,24 +146,16 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
 
     if let Some(vp) = a.vanishing_point {
         let inside = vp.x >= 0.0 && vp.x < w && vp.y >= 0.0 && vp.y < h;
+        let mut marker_x = None;
         if inside {
             imgproc::circle(image, pt(vp), (8.0 * k) as i32, colour(RED), thick, aa, 0)?;
         } else {
-            // Mark where the direction to the point leaves the frame.
-            let (dx, dy) = (vp.x - cx, vp.y - cy);
-            let t = [
-                (w / 2.0 - 4.0) / dx.abs().max(1e-9),
-                (h / 2.0 - 4.0) / dy.abs().max(1e-9),
-            ]
-            .into_iter()
-            .fold(f64::INFINITY, f64::min)
-            .min(1.0);
-            let edge = P::new(cx + dx * t, cy + dy * t);
-            let back = P::new(cx + dx * t * 0.93, cy + dy * t * 0.93);
+            let (back, edge) = vp_marker(vp, w, h, cx, cy);
             imgproc::arrowed_line(image, pt(back), pt(edge), colour(RED), thick, aa, 0, 0.4)?;
+            marker_x = (edge.y > h / 2.0).then_some((back.x.min(edge.x), back.x.max(edge.x)));
         }
         let text = format!("VP ({:.0}, {:.0})", vp.x, vp.y);
-        let spot = vp_spot(&text, caption, w, h, cx, k)?;
+        let spot = vp_spot(&text, caption, w, h, marker_x.unwrap_or((cx, cx)), k)?;
         spot.put(image, &text, RED)?;
     }
 
@@ -298,12 +290,45 @@ fn caption_spot(caption: &str, w: f64, h: f64, k: f64) -> Result<TextSpot> {
     ))
 }
 
-/// The vanishing point's coordinates at the bottom, right of the centre
-/// line and of an arrow that marks a point below the frame; a line higher
-/// where the caption would cover them.
-fn vp_spot(text: &str, caption: &str, w: f64, h: f64, cx: f64, k: f64) -> Result<TextSpot> {
-    let mut low = TextSpot::new(P::new(cx + 24.0 * k, h - 16.0 * k), 0.6 * k, stroke(k, 1.0));
+/// The arrow that marks a vanishing point outside the frame: from the
+/// centre towards the point, where that direction leaves the frame (tail,
+/// head).
+fn vp_marker(vp: P, w: f64, h: f64, cx: f64, cy: f64) -> (P, P) {
+    let (dx, dy) = (vp.x - cx, vp.y - cy);
+    let t = [
+        (w / 2.0 - 4.0) / dx.abs().max(1e-9),
+        (h / 2.0 - 4.0) / dy.abs().max(1e-9),
+    ]
+    .into_iter()
+    .fold(f64::INFINITY, f64::min)
+    .min(1.0);
+    (
+        P::new(cx + dx * t * 0.93, cy + dy * t * 0.93),
+        P::new(cx + dx * t, cy + dy * t),
+    )
+}
+
+/// The vanishing point's coordinates at the bottom, right of the columns
+/// `left..right` (a marker arrow in the lower half, or the centre line),
+/// or left of them where the frame ends; a line higher where the caption
+/// would cover them.
+fn vp_spot(
+    text: &str,
+    caption: &str,
+    w: f64,
+    h: f64,
+    (left, right): (f64, f64),
+    k: f64,
+) -> Result<TextSpot> {
+    let mut low = TextSpot::new(
+        P::new(right + 24.0 * k, h - 16.0 * k),
+        0.6 * k,
+        stroke(k, 1.0),
+    );
     let width = low.area(text)?.width as f64;
+    if low.origin.x + width > w - 4.0 * k {
+        low.origin.x = left - 24.0 * k - width;
+    }
     low.origin.x = low.origin.x.min(w - width - 4.0 * k).max(0.0);
     let cap = caption_spot(caption, w, h, k)?.area(caption)?;
     if (low.area(text)? & cap).area() == 0 {
@@ -453,13 +478,48 @@ mod tests {
                 if let Some(a) = arrow {
                     boxes.push(("arrow".into(), bounds(&a)));
                 }
-                boxes.push((
-                    vp.into(),
-                    vp_spot(vp, caption, w, h, cx, k).unwrap().area(vp).unwrap(),
-                ));
                 let cap = caption_spot(caption, w, h, k).unwrap();
                 boxes.push((caption.into(), cap.area(caption).unwrap()));
                 let frame = Rect::new(0, 0, w as i32, h as i32);
+                // The VP text beside each kind of marker below the frame
+                // (straight down, far to either side) clears the marker and
+                // every fixed text and arrow.
+                for target in [
+                    P::new(cx, 5.0 * h),
+                    P::new(cx + 3.0 * w, 4.0 * h),
+                    P::new(cx - 3.0 * w, 4.0 * h),
+                    P::new(cx + 0.4 * w, 2.0 * h),
+                ] {
+                    let (back, edge) = vp_marker(target, w, h, cx, cy);
+                    let reach = (8.0 * k).max(4.0) as i32;
+                    let marker = Rect::new(
+                        back.x.min(edge.x) as i32 - reach,
+                        back.y.min(edge.y) as i32 - reach,
+                        (back.x - edge.x).abs() as i32 + 2 * reach,
+                        (back.y - edge.y).abs() as i32 + 2 * reach,
+                    );
+                    let beside = if edge.y > h / 2.0 {
+                        (back.x.min(edge.x), back.x.max(edge.x))
+                    } else {
+                        (cx, cx)
+                    };
+                    let text = vp_spot(vp, caption, w, h, beside, k)
+                        .unwrap()
+                        .area(vp)
+                        .unwrap();
+                    assert_eq!(
+                        text & frame,
+                        text,
+                        "VP text leaves the {w}x{h} frame: {text:?}"
+                    );
+                    for (other, q) in boxes.iter().chain([&("VP marker".to_string(), marker)]) {
+                        assert_eq!(
+                            (text & *q).area(),
+                            0,
+                            "VP text {text:?} overlaps {other} {q:?} at {w}x{h} ({s:?}, {target:?})"
+                        );
+                    }
+                }
                 for (i, (name, r)) in boxes.iter().enumerate() {
                     assert_eq!(
                         (*r & frame),
