@@ -19,7 +19,12 @@ pub struct EdgeMap {
 /// Canny's fixed thresholds see a dim, hazy frame as a well-lit one. A
 /// global stretch, unlike CLAHE, does not lift local texture.
 pub fn stretch_contrast(grey: &Mat) -> Result<Mat> {
-    let (lo, alpha) = contrast_gain(grey)?;
+    stretch_with(grey, &histogram(grey)?)
+}
+
+/// [`stretch_contrast`] with the image's histogram already made.
+fn stretch_with(grey: &Mat, hist: &[u64; 256]) -> Result<Mat> {
+    let (lo, alpha) = gain_of(hist);
     let mut out = Mat::default();
     grey.convert_to(&mut out, core::CV_8U, alpha, -lo * alpha)?;
     Ok(out)
@@ -43,13 +48,16 @@ pub const MIN_STRETCH_RANGE: f64 = 56.0;
 /// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
 pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
-    let hist = histogram(grey)?;
+    Ok(gain_of(&histogram(grey)?))
+}
+
+fn gain_of(hist: &[u64; 256]) -> (f64, f64) {
     let total: u64 = hist.iter().sum();
     let (lo, hi) = (
-        quantile_of(&hist, total, 0.01),
-        quantile_of(&hist, total, 0.97),
+        quantile_of(hist, total, 0.01),
+        quantile_of(hist, total, 0.97),
     );
-    Ok((lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE)))
+    (lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE))
 }
 
 /// The `q` quantile of the `total` values a histogram counts (bin = value).
@@ -106,7 +114,7 @@ pub fn edge_map(
         // Departure: V - S only shows grey structure against saturated water;
         // under a strong colour cast the module is saturated too and only
         // its brightness steps remain.
-        let stretched = stretch_contrast(&pre.gray)?;
+        let stretched = stretch_with(&pre.gray, pre.gray_histogram()?)?;
         let mut grey = Mat::default();
         imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
         let mut grey_edges = Mat::default();

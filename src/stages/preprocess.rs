@@ -13,6 +13,19 @@ pub struct Preprocessed {
     pub gray: Mat,
     pub width: u32,
     pub height: u32,
+    /// The grey image's histogram, made once for the stages that need it.
+    gray_hist: std::cell::OnceCell<[u64; 256]>,
+}
+
+impl Preprocessed {
+    /// The 256-bin histogram of [`Preprocessed::gray`].
+    pub fn gray_histogram(&self) -> Result<&[u64; 256]> {
+        if let Some(h) = self.gray_hist.get() {
+            return Ok(h);
+        }
+        let h = super::edges::histogram(&self.gray)?;
+        Ok(self.gray_hist.get_or_init(|| h))
+    }
 }
 
 /// Converts any 8- or 16-bit, 1-, 3- or 4-channel image to 8-bit BGR.
@@ -63,6 +76,7 @@ pub fn preprocess(bgr: &Mat) -> Result<Preprocessed> {
         gray,
         width: bgr.cols() as u32,
         height: bgr.rows() as u32,
+        gray_hist: std::cell::OnceCell::new(),
     })
 }
 

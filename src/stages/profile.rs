@@ -132,14 +132,9 @@ pub fn edge_profile(
         ) else {
             continue;
         };
-        let cross: Option<Vec<f64>> = (-reach..=reach)
-            .map(|o| at(px + nx * o as f64, py + ny * o as f64))
-            .collect();
-        let Some(cross) = cross else {
-            continue;
-        };
-        for (acc, v) in section.iter_mut().zip(&cross) {
-            *acc += v;
+        // Between the two side bands, so inside the frame where they are.
+        for (acc, o) in section.iter_mut().zip(-reach..=reach) {
+            *acc += at(px + nx * o as f64, py + ny * o as f64).unwrap_or(0.0);
         }
         sb += below;
         sa += above;
