@@ -12,6 +12,72 @@ use opencv::imgproc;
 use opencv::prelude::*;
 
 /// Paints a `border`-pixel frame of 255 into a single-channel mask.
+/// Widths of the black bands along the frame's left, top, right and bottom
+/// sides (pillar- and letterboxing, an analog capture's blanking): rows or
+/// columns that are black from end to end, up to [`MAX_BAND`] of the
+/// frame. Departure 46: the band's inner side is a long, exactly straight
+/// step, a "line" on every frame (TRANSDEC's 492x360 frames: 5 black
+/// columns each side, and a vertical line at x = 5 and x = 486 fed the
+/// vanishing point).
+pub fn black_bands(grey: &Mat) -> Result<[i32; 4]> {
+    let (w, h) = (grey.cols(), grey.rows());
+    if w < 8 || h < 8 {
+        return Ok([0; 4]);
+    }
+    let black_row =
+        |y: i32| -> Result<bool> { Ok(grey.at_row::<u8>(y)?.iter().all(|v| *v <= BLACK_LEVEL)) };
+    let black_col = |x: i32| -> Result<bool> {
+        for y in 0..h {
+            if *grey.at_2d::<u8>(y, x)? > BLACK_LEVEL {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    };
+    let run = |n: i32, black: &dyn Fn(i32) -> Result<bool>| -> Result<i32> {
+        let limit = (n as f64 * MAX_BAND) as i32;
+        let mut k = 0;
+        while k < limit && black(k)? {
+            k += 1;
+        }
+        Ok(k)
+    };
+    Ok([
+        run(w, &black_col)?,
+        run(h, &black_row)?,
+        run(w, &|i| black_col(w - 1 - i))?,
+        run(h, &|i| black_row(h - 1 - i))?,
+    ])
+}
+
+/// A band pixel is at most this grey level: black, with a codec's noise.
+/// Dark water is not this dark from edge to edge (rendered sets: the
+/// darkest 1% of a frame at 8 levels or more).
+pub const BLACK_LEVEL: u8 = 6;
+
+/// Black bands are looked for over at most this fraction of the frame.
+pub const MAX_BAND: f64 = 0.1;
+
+/// [`paint_border`], widened on each side by the black band there
+/// (left, top, right, bottom; see [`black_bands`]).
+pub fn paint_border_beyond(mask: &mut Mat, border: i32, bands: [i32; 4]) -> Result<()> {
+    paint_border(mask, border)?;
+    let (w, h) = (mask.cols(), mask.rows());
+    let [l, t, r, b] = bands.map(|band| if band > 0 { band + border.max(1) } else { 0 });
+    let white = Scalar::all(255.0);
+    for rect in [
+        Rect::new(0, 0, l.min(w), h),
+        Rect::new(0, 0, w, t.min(h)),
+        Rect::new(w - r.min(w), 0, r.min(w), h),
+        Rect::new(0, h - b.min(h), w, b.min(h)),
+    ] {
+        if rect.width > 0 && rect.height > 0 {
+            imgproc::rectangle(mask, rect, white, imgproc::FILLED, imgproc::LINE_8, 0)?;
+        }
+    }
+    Ok(())
+}
+
 pub fn paint_border(mask: &mut Mat, border: i32) -> Result<()> {
     if border <= 0 {
         return Ok(());
@@ -182,7 +248,11 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
             )?
         }
     };
-    paint_border(&mut mask, fp.border)?;
+    if params.thesis_method {
+        paint_border(&mut mask, fp.border)?;
+    } else {
+        paint_border_beyond(&mut mask, fp.border, black_bands(&pre.gray)?)?;
+    }
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;
     Ok(keep)
@@ -193,6 +263,47 @@ mod tests {
     use super::*;
     use crate::stages::preprocess::preprocess;
     use opencv::core::{Point, Size};
+
+    /// Pillarboxed 492x360 frames (TRANSDEC): 5 black columns left, 6
+    /// right, a half-dark column at each inner side. Dark water is not
+    /// black from edge to edge, and a frame all black has no band to find
+    /// beyond the limit.
+    #[test]
+    fn black_bands_are_found_and_masked_dark_water_is_not_a_band() {
+        let mut img =
+            Mat::new_rows_cols_with_default(360, 492, core::CV_8UC1, Scalar::all(84.0)).unwrap();
+        for (x0, x1) in [(0, 5), (486, 492)] {
+            imgproc::rectangle(
+                &mut img,
+                Rect::new(x0, 0, x1 - x0, 360),
+                Scalar::all(1.0),
+                imgproc::FILLED,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        for x in [5, 485] {
+            for y in 0..360 {
+                *img.at_2d_mut::<u8>(y, x).unwrap() = 43;
+            }
+        }
+        assert_eq!(black_bands(&img).unwrap(), [5, 0, 6, 0]);
+        let mut mask =
+            Mat::new_rows_cols_with_default(360, 492, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        paint_border_beyond(&mut mask, 5, black_bands(&img).unwrap()).unwrap();
+        // The half-dark columns, where Canny finds the band's step, are masked.
+        assert_eq!(*mask.at_2d::<u8>(100, 5).unwrap(), 255);
+        assert_eq!(*mask.at_2d::<u8>(100, 485).unwrap(), 255);
+        assert_eq!(*mask.at_2d::<u8>(100, 20).unwrap(), 0);
+
+        let dark =
+            Mat::new_rows_cols_with_default(360, 492, core::CV_8UC1, Scalar::all(10.0)).unwrap();
+        assert_eq!(black_bands(&dark).unwrap(), [0; 4]);
+        let black =
+            Mat::new_rows_cols_with_default(100, 200, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        assert_eq!(black_bands(&black).unwrap(), [20, 10, 20, 10]);
+    }
 
     #[test]
     fn snow_specks_go_text_words_stay() {

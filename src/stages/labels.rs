@@ -111,12 +111,12 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
         Mat::roi(&strokes, inner)?.copy_to(&mut dst)?;
     }
     let mut mask = super::filters::dilate_square(&text, fp.overlay_dilate)?;
-    let border = if params.thesis_method {
-        fp.border
+    if params.thesis_method {
+        paint_border(&mut mask, fp.border)?;
     } else {
-        fp.label_border
-    };
-    paint_border(&mut mask, border)?;
+        let bands = super::interference::black_bands(&pre.gray)?;
+        super::interference::paint_border_beyond(&mut mask, fp.label_border, bands)?;
+    }
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;
     Ok(keep)
