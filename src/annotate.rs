@@ -99,10 +99,11 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
             aa,
             0,
         )?;
-        let angle = format!("angle {:+.1} deg", r.image_angle_deg);
+        let angle = format!("angle {} deg", signed(r.image_angle_deg, 1));
         let turn = format!(
-            "psi {:+.1}  turn {:+.1} deg",
-            r.psi_deg, r.yaw_correction_deg
+            "psi {}  turn {} deg",
+            signed(r.psi_deg, 1),
+            signed(r.yaw_correction_deg, 1)
         );
         for (text, spot) in angle_block(w, cx, cy, k, [&angle, &turn])? {
             spot.put(image, &text, GREEN)?;
@@ -130,7 +131,7 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
             aa,
             0,
         )?;
-        let text = format!("offset {:+.0} px", t.offset_px);
+        let text = format!("offset {} px", signed(t.offset_px, 0));
         imgproc::put_text(
             image,
             &text,
@@ -173,6 +174,15 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
     draw_suggestion(image, a.suggestion, w, h, cx, k)?;
     caption_spot(caption, w, h, k)?.put(image, caption, WHITE)?;
     Ok(())
+}
+
+/// `v` with its sign and `decimals` decimals; a value that rounds to zero
+/// is "+0" ("-0.0" beside "+0.0" read as two different angles).
+fn signed(v: f64, decimals: usize) -> String {
+    let scale = 10f64.powi(decimals as i32);
+    let rounded = (v * scale).round() / scale;
+    let v = if rounded == 0.0 { 0.0 } else { rounded };
+    format!("{v:+.decimals$}")
 }
 
 /// Where one text goes: baseline origin, font scale and stroke.
@@ -444,6 +454,15 @@ mod tests {
 
     fn bounds(points: &Vector<Point>) -> Rect {
         imgproc::bounding_rect(points).unwrap()
+    }
+
+    #[test]
+    fn a_value_that_rounds_to_zero_has_no_minus_sign() {
+        assert_eq!(signed(-0.04, 1), "+0.0");
+        assert_eq!(signed(-0.0, 0), "+0");
+        assert_eq!(signed(-0.06, 1), "-0.1");
+        assert_eq!(signed(12.345, 1), "+12.3");
+        assert_eq!(signed(-48.6, 0), "-49");
     }
 
     /// Every text and arrow drawn at fixed places stays inside the frame
