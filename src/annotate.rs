@@ -105,8 +105,9 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
             signed(r.psi_deg, 1),
             signed(r.yaw_correction_deg, 1)
         );
-        for (text, spot) in angle_block(w, cx, cy, k, [&angle, &turn])? {
-            spot.put(image, &text, GREEN)?;
+        let texts = [angle.as_str(), turn.as_str()];
+        for (text, spot) in texts.into_iter().zip(angle_block(w, cx, cy, k, texts)?) {
+            spot.put(image, text, GREEN)?;
         }
     }
 
@@ -244,13 +245,7 @@ const ARROW_ZONE: f64 = 135.0;
 /// The angle and turn texts beside the thesis's circle, right of it and
 /// clear of the rotate arrow: on narrow frames (4:3, portrait) the font
 /// shrinks to fit, down to half size, and then the block moves left.
-fn angle_block<'a>(
-    w: f64,
-    cx: f64,
-    cy: f64,
-    k: f64,
-    texts: [&'a String; 2],
-) -> Result<Vec<(&'a String, TextSpot)>> {
+fn angle_block(w: f64, cx: f64, cy: f64, k: f64, texts: [&str; 2]) -> Result<[TextSpot; 2]> {
     let x0 = cx + w / 6.0 + 10.0 * k;
     let limit = w - ARROW_ZONE * k;
     let spots = |fit: f64, x: f64| {
@@ -285,7 +280,7 @@ fn angle_block<'a>(
     let above = first.area(texts[0])?;
     let own = TextSpot::new(P::new(0.0, 0.0), second.scale, second.thickness).area(texts[1])?;
     second.origin.y = (above.y + above.height + 2 * stroke(k, 1.0) - own.y) as f64;
-    Ok(texts.into_iter().zip([first, second]).collect())
+    Ok([first, second])
 }
 
 /// The caption (frame number and time, or file name) in the bottom-right
@@ -470,8 +465,8 @@ mod tests {
     /// (a rotate-right word once covered the turn text on 720p frames).
     #[test]
     fn fixed_texts_and_arrows_never_overlap() {
-        let angle = "angle -88.8 deg".to_string();
-        let turn = "psi -88.8  turn +88.8 deg".to_string();
+        let angle = "angle -88.8 deg";
+        let turn = "psi -88.8  turn +88.8 deg";
         let vp = "VP (-123456, -123456)";
         let caption = "frame 123456  12345.67 s";
         let sizes = [
@@ -489,8 +484,12 @@ mod tests {
             let (cx, cy) = (w / 2.0, h / 2.0);
             for s in Suggestion::ALL {
                 let mut boxes: Vec<(String, Rect)> = Vec::new();
-                for (text, spot) in angle_block(w, cx, cy, k, [&angle, &turn]).unwrap() {
-                    boxes.push((text.clone(), spot.area(text).unwrap()));
+                let texts = [angle, turn];
+                for (text, spot) in texts
+                    .into_iter()
+                    .zip(angle_block(w, cx, cy, k, texts).unwrap())
+                {
+                    boxes.push((text.to_string(), spot.area(text).unwrap()));
                 }
                 let (arrow, word, spot) = suggestion_layout(s, w, h, cx, k).unwrap();
                 boxes.push((word.clone(), spot.area(&word).unwrap()));

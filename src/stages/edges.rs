@@ -47,10 +47,6 @@ pub const MIN_STRETCH_RANGE: f64 = 56.0;
 
 /// The 1st percentile and the gain that maps the 1st..97th percentile
 /// range to 0..255 (see [`MIN_STRETCH_RANGE`]).
-pub fn contrast_gain(grey: &Mat) -> Result<(f64, f64)> {
-    Ok(gain_of(&histogram(grey)?))
-}
-
 fn gain_of(hist: &[u64; 256]) -> (f64, f64) {
     let total: u64 = hist.iter().sum();
     let (lo, hi) = (

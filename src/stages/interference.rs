@@ -251,7 +251,7 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
     if params.thesis_method {
         paint_border(&mut mask, fp.border)?;
     } else {
-        paint_border_beyond(&mut mask, fp.border, black_bands(&pre.gray)?)?;
+        paint_border_beyond(&mut mask, fp.border, pre.black_bands()?)?;
     }
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;

@@ -114,8 +114,7 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
     if params.thesis_method {
         paint_border(&mut mask, fp.border)?;
     } else {
-        let bands = super::interference::black_bands(&pre.gray)?;
-        super::interference::paint_border_beyond(&mut mask, fp.label_border, bands)?;
+        super::interference::paint_border_beyond(&mut mask, fp.label_border, pre.black_bands()?)?;
     }
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;
@@ -164,7 +163,6 @@ pub fn detect_labels(
     fp: &FrameParams,
 ) -> Result<Vec<LabelBox>> {
     let grey_model = shadow_model(pre, fp, Reading::GreyMinusV)?;
-    let veils = Veils::default();
     let mut boxes = labels_of(
         pre,
         keep_mask,
@@ -173,7 +171,6 @@ pub fn detect_labels(
         Reading::GreyMinusV,
         &grey_model,
         None,
-        &veils,
     )?;
     if !params.thesis_method {
         let v_model = shadow_model(pre, fp, Reading::BlackHatV)?;
@@ -186,7 +183,6 @@ pub fn detect_labels(
             Reading::BlackHatV,
             &v_model,
             grey_closed,
-            &veils,
         )? {
             if !boxes.iter().any(|b| overlaps(b, &extra)) {
                 boxes.push(extra);
@@ -211,7 +207,6 @@ fn labels_of(
     reading: Reading,
     (closed, shadowless): &(Mat, Mat),
     grey_closed: Option<&Mat>,
-    veils: &Veils,
 ) -> Result<Vec<LabelBox>> {
     // Text found this way must sit on a plate that stands out, which lets
     // fainter ink count.
@@ -331,7 +326,7 @@ fn labels_of(
         // Departure: the box is the plate, found around its text; where no
         // plate stands out (text on a large light surface), the text box.
         let rule = PlateRule {
-            veil: veils.of(pre, reading, &words)?,
+            veil: veil(pre, reading, &words)?,
             ..PLATE
         };
         let (mut plates, mut loose) =
@@ -351,7 +346,7 @@ fn labels_of(
                 params,
                 fp,
                 PlateRule {
-                    veil: veils.of(pre, Reading::GreyMinusV, &loose)?,
+                    veil: veil(pre, Reading::GreyMinusV, &loose)?,
                     ..GREY_PLATE
                 },
             )?;
@@ -588,37 +583,22 @@ struct Seeded<'a> {
 /// The `q` quantile of `masked` over the pixels `keep` sets, where
 /// `masked` is zero elsewhere (so the others are taken out of bin 0): one
 /// fast histogram of the frame instead of a masked scan.
-/// The veiling light of hazy water, per image the label stage splits: the
+/// The veiling light of hazy water in the image `reading` splits: the
 /// frame's darkest percentile above [`VEIL_BASE`], light that every
 /// surface carries whatever its own shade (backscatter between camera and
 /// scene). A plate's least contrast is a tenth of the light it stands in
 /// above this veil (departure 45): in haze both plate and surface rise by
-/// it, and their difference shrinks. Measured once per frame and image,
-/// and only where there are words to find plates for.
-#[derive(Default)]
-struct Veils {
-    v: std::cell::OnceCell<f64>,
-}
-
-impl Veils {
-    fn of(&self, pre: &Preprocessed, reading: Reading, words: &[Rect]) -> Result<f64> {
-        if words.is_empty() {
-            return Ok(0.0);
-        }
-        let darkest = |hist: &[u64; 256], n: usize| {
-            (super::edges::quantile_of(hist, n as u64, 0.01) - VEIL_BASE).max(0.0)
-        };
-        match reading {
-            Reading::GreyMinusV => Ok(darkest(pre.gray_histogram()?, pre.gray.total())),
-            Reading::BlackHatV => {
-                if let Some(v) = self.v.get() {
-                    return Ok(*v);
-                }
-                let hist = super::edges::histogram(&pre.v)?;
-                Ok(*self.v.get_or_init(|| darkest(&hist, pre.v.total())))
-            }
-        }
+/// it, and their difference shrinks. Only measured where there are words
+/// to find plates for.
+fn veil(pre: &Preprocessed, reading: Reading, words: &[Rect]) -> Result<f64> {
+    if words.is_empty() {
+        return Ok(0.0);
     }
+    let (hist, n) = match reading {
+        Reading::GreyMinusV => (pre.gray_histogram()?, pre.gray.total()),
+        Reading::BlackHatV => (pre.v_histogram()?, pre.v.total()),
+    };
+    Ok((super::edges::quantile_of(hist, n as u64, 0.01) - VEIL_BASE).max(0.0))
 }
 
 /// Dark levels up to this are the scene's own shades (shadows, dark

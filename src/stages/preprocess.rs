@@ -4,6 +4,7 @@ use anyhow::{bail, Result};
 use opencv::core::{self, Mat, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
+use std::cell::OnceCell;
 
 /// The HSV channels and grey image every later stage reads.
 pub struct Preprocessed {
@@ -13,19 +14,37 @@ pub struct Preprocessed {
     pub gray: Mat,
     pub width: u32,
     pub height: u32,
-    /// The grey image's histogram, made once for the stages that need it.
-    gray_hist: std::cell::OnceCell<[u64; 256]>,
+    /// Made once per frame for the stages that read them.
+    gray_hist: OnceCell<[u64; 256]>,
+    v_hist: OnceCell<[u64; 256]>,
+    bands: OnceCell<[i32; 4]>,
 }
 
 impl Preprocessed {
     /// The 256-bin histogram of [`Preprocessed::gray`].
     pub fn gray_histogram(&self) -> Result<&[u64; 256]> {
-        if let Some(h) = self.gray_hist.get() {
-            return Ok(h);
-        }
-        let h = super::edges::histogram(&self.gray)?;
-        Ok(self.gray_hist.get_or_init(|| h))
+        once(&self.gray_hist, || super::edges::histogram(&self.gray))
     }
+
+    /// The 256-bin histogram of [`Preprocessed::v`].
+    pub fn v_histogram(&self) -> Result<&[u64; 256]> {
+        once(&self.v_hist, || super::edges::histogram(&self.v))
+    }
+
+    /// The black bands along the frame's sides, from the grey image (see
+    /// [`super::interference::black_bands`]).
+    pub fn black_bands(&self) -> Result<[i32; 4]> {
+        once(&self.bands, || super::interference::black_bands(&self.gray)).copied()
+    }
+}
+
+/// `cell`'s value, made by `make` the first time.
+fn once<T>(cell: &OnceCell<T>, make: impl FnOnce() -> Result<T>) -> Result<&T> {
+    if let Some(v) = cell.get() {
+        return Ok(v);
+    }
+    let v = make()?;
+    Ok(cell.get_or_init(|| v))
 }
 
 /// Converts any 8- or 16-bit, 1-, 3- or 4-channel image to 8-bit BGR.
@@ -76,7 +95,9 @@ pub fn preprocess(bgr: &Mat) -> Result<Preprocessed> {
         gray,
         width: bgr.cols() as u32,
         height: bgr.rows() as u32,
-        gray_hist: std::cell::OnceCell::new(),
+        gray_hist: OnceCell::new(),
+        v_hist: OnceCell::new(),
+        bands: OnceCell::new(),
     })
 }
 
