@@ -188,24 +188,46 @@ pub fn grain(img: &Mat) -> Result<f64> {
     if w < 3 || h < 3 {
         return Ok(0.0);
     }
-    let mut hist = [0u64; 4081];
+    // The kernel is the outer product of [1 -2 1] with itself: one
+    // vectorisable pass of [1 -2 1] along each row, then [1 -2 1] down the
+    // three rows' results. Two tables: runs of equal responses (0 on flat
+    // water) would serialise on one counter.
+    let across = |y: usize, out: &mut [i16]| -> Result<()> {
+        let r = &img.at_row::<u8>(y as i32)?[..w];
+        let (l, m, rr) = (&r[..w - 2], &r[1..w - 1], &r[2..]);
+        for i in 0..w - 2 {
+            out[i] = l[i] as i16 - 2 * m[i] as i16 + rr[i] as i16;
+        }
+        Ok(())
+    };
+    let mut hist = [[0u32; 4081]; 2];
+    let (mut above, mut middle, mut below) = (vec![0i16; w - 2], vec![0i16; w - 2], vec![0i16; w - 2]);
+    across(0, &mut above)?;
     let mut n = 0u64;
     for y in (1..h - 1).step_by(2) {
-        let (a, b, c) = (
-            img.at_row::<u8>(y as i32 - 1)?,
-            img.at_row::<u8>(y as i32)?,
-            img.at_row::<u8>(y as i32 + 1)?,
-        );
-        let p = |r: &[u8], i: usize| r[i] as i32;
-        for x in (1..w - 1).step_by(2) {
-            let edge_rows =
-                p(a, x - 1) - 2 * p(a, x) + p(a, x + 1) + p(c, x - 1) - 2 * p(c, x) + p(c, x + 1);
-            let middle = -2 * p(b, x - 1) + 4 * p(b, x) - 2 * p(b, x + 1);
-            hist[(edge_rows + middle).unsigned_abs() as usize] += 1;
-            n += 1;
+        across(y, &mut middle)?;
+        across(y + 1, &mut below)?;
+        // Columns 1, 3, 5, ... of the image: entries 0, 2, 4, ... here.
+        let response = |i: usize| {
+            (above[i] as i32 - 2 * middle[i] as i32 + below[i] as i32).unsigned_abs() as usize
+        };
+        let count = (w - 1) / 2;
+        let mut i = 0;
+        while i + 2 < 2 * count {
+            hist[0][response(i)] += 1;
+            hist[1][response(i + 2)] += 1;
+            i += 4;
         }
+        if i < 2 * count {
+            hist[0][response(i)] += 1;
+        }
+        n += count as u64;
+        std::mem::swap(&mut above, &mut below);
     }
-    Ok(quantile_of(&hist, n, 0.5))
+    let merged: Vec<u64> = (0..4081)
+        .map(|i| hist[0][i] as u64 + hist[1][i] as u64)
+        .collect();
+    Ok(quantile_of(&merged, n, 0.5))
 }
 
 /// Keeps the 8-connected edge chains whose bounding box spans at least
