@@ -194,6 +194,13 @@ pub fn keep_large_blobs(binary: &Mat, join: i32, rule: BlobRule) -> Result<Mat> 
     Ok(out)
 }
 
+/// The grey image's grain (see [`super::edges::grain`]) from which the
+/// mask's threshold is taken on the 3x3 median of (S - H) + (V - S).
+/// Clean rendered frames measure 0-1, the TRANSDEC pool frames 0-5, the
+/// York Urban photographs 1-13 (texture: 5 of 51 at 8 or more), rendered
+/// clips with `noise=alls=14` 14-15 and with `noise=alls=22` 21-24.
+pub const MASK_GRAIN: f64 = 8.0;
+
 pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
     let mut yellow = Mat::default();
     core::subtract_def(&pre.s, &pre.h, &mut yellow)?;
@@ -201,6 +208,17 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
     core::subtract_def(&pre.v, &pre.s, &mut white)?;
     let mut sum = Mat::default();
     core::add_def(&yellow, &white, &mut sum)?;
+    if !params.thesis_method && pre.gray_grain()? >= MASK_GRAIN {
+        // Departure: in a dim, grainy frame the hue of dark pixels is
+        // noise, and wherever it falls near red their saturation alone
+        // passes the threshold: one or two percent of all pixels, in
+        // clusters that the join dilation merges into one blob covering
+        // the frame, so no line is seen. Such pixels are scattered, a
+        // label or text blob is solid: a 3x3 median keeps the one.
+        let mut steady = Mat::default();
+        imgproc::median_blur(&sum, &mut steady, 3)?;
+        sum = steady;
+    }
     let mut raw = Mat::default();
     imgproc::threshold(
         &sum,
@@ -497,5 +515,46 @@ mod tests {
         assert_eq!(at(300, 500), 255, "water kept");
         assert_eq!(at(2, 300), 0, "border masked");
         assert_eq!(at(300, 637), 0, "border masked");
+    }
+
+    /// Dim green-blue water (RGB 12, 32, 30, as in the noisy variant's dark
+    /// frames) with grain of about 30 levels, a white word in it: the
+    /// scattered pixels whose blue the noise clips to 0 (saturation 255,
+    /// hue yellow-green) must not mask the frame; the word still must be.
+    #[test]
+    fn grain_in_dim_water_does_not_mask_the_frame() {
+        let mut state = 777u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as i32
+        };
+        let mut img = Mat::new_rows_cols_with_default(
+            360,
+            640,
+            core::CV_8UC3,
+            Scalar::new(30.0, 32.0, 12.0, 0.0),
+        )
+        .unwrap();
+        // In 2x2 blocks, as 4:2:0 chroma leaves a codec's noise.
+        for y in (0..360).step_by(2) {
+            for x in (0..640).step_by(2) {
+                let noise: [i32; 3] = [0, 1, 2].map(|_| next() % 61 - 30);
+                for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    let px = img.at_2d_mut::<core::Vec3b>(y + dy, x + dx).unwrap();
+                    for c in 0..3 {
+                        px[c] = (px[c] as i32 + noise[c]).clamp(0, 255) as u8;
+                    }
+                }
+            }
+        }
+        fill(&mut img, Rect::new(280, 170, 60, 16), Scalar::all(250.0));
+        let pre = preprocess(&img).unwrap();
+        assert!(pre.gray_grain().unwrap() >= MASK_GRAIN, "grainy");
+        let (keep, _) = default_mask(&pre);
+        let kept = core::count_non_zero(&keep).unwrap() as f64 / keep.total() as f64;
+        assert!(kept > 0.6, "only {:.0}% of the frame kept", 100.0 * kept);
+        assert_eq!(*keep.at_2d::<u8>(178, 310).unwrap(), 0, "word masked");
     }
 }

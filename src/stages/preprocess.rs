@@ -18,6 +18,7 @@ pub struct Preprocessed {
     gray_hist: OnceCell<[u64; 256]>,
     v_hist: OnceCell<[u64; 256]>,
     bands: OnceCell<[i32; 4]>,
+    gray_grain: OnceCell<f64>,
 }
 
 impl Preprocessed {
@@ -29,6 +30,11 @@ impl Preprocessed {
     /// The 256-bin histogram of [`Preprocessed::v`].
     pub fn v_histogram(&self) -> Result<&[u64; 256]> {
         once(&self.v_hist, || super::edges::histogram(&self.v))
+    }
+
+    /// The grain of [`Preprocessed::gray`] (see [`super::edges::grain`]).
+    pub fn gray_grain(&self) -> Result<f64> {
+        once(&self.gray_grain, || super::edges::grain(&self.gray)).copied()
     }
 
     /// The black bands along the frame's sides, from the grey image (see
@@ -98,6 +104,7 @@ pub fn preprocess(bgr: &Mat) -> Result<Preprocessed> {
         gray_hist: OnceCell::new(),
         v_hist: OnceCell::new(),
         bands: OnceCell::new(),
+        gray_grain: OnceCell::new(),
     })
 }
 
