@@ -201,7 +201,8 @@ pub fn grain(img: &Mat) -> Result<f64> {
         Ok(())
     };
     let mut hist = [[0u32; 4081]; 2];
-    let (mut above, mut middle, mut below) = (vec![0i16; w - 2], vec![0i16; w - 2], vec![0i16; w - 2]);
+    let (mut above, mut middle, mut below) =
+        (vec![0i16; w - 2], vec![0i16; w - 2], vec![0i16; w - 2]);
     across(0, &mut above)?;
     let mut n = 0u64;
     for y in (1..h - 1).step_by(2) {
