@@ -143,7 +143,19 @@ pub struct BlobRule {
     /// or pipe of the structure, not a label or text: kept visible.
     /// `i32::MAX` masks every large blob, as the thesis.
     pub structure_min_length: i32,
+    /// Departure: a blob larger than this many px is the scene's own
+    /// surface, not a label or a word: kept visible. `i64::MAX` masks
+    /// every large blob, as the thesis.
+    pub max_area: i64,
 }
+
+/// A joined blob covering more than this fraction of the frame is kept
+/// visible: it is no label plate (at most `--label-max-area`, 12% of the
+/// frame) nor overlay text, but sky, a white wall, a sunlit seabed or a
+/// close yellow surface, and the thesis's mask erased the structure's
+/// lines with it. York Urban photographs had 4-37% of the frame left for
+/// lines (13 of 51 below 40%).
+pub const MASK_MAX_BLOB: f64 = 0.2;
 
 /// A structure blob spans at least this fraction of the frame width.
 pub const STRUCTURE_MIN_LENGTH: f64 = 0.25;
@@ -156,7 +168,8 @@ pub const STRUCTURE_ELONGATION: f64 = 8.0;
 /// Keeps only blobs that, joined by a `join`-px dilation, cover at least
 /// `rule.min_area` px: words of overlay text and label plates, not specks of
 /// marine snow, each of which would otherwise blank a whole dilation square;
-/// and (departure) not long thin beams, whose edges are the lines sought.
+/// and (departures) not long thin beams, whose edges are the lines sought,
+/// nor blobs above `rule.max_area` px.
 /// Returns the joined (dilated by `join`) mask of the kept blobs.
 pub fn keep_large_blobs(binary: &Mat, join: i32, rule: BlobRule) -> Result<Mat> {
     let joined = dilate_square(binary, join)?;
@@ -166,7 +179,7 @@ pub fn keep_large_blobs(binary: &Mat, join: i32, rule: BlobRule) -> Result<Mat> 
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            if i == 0 || c.area < rule.min_area as i64 {
+            if i == 0 || c.area < rule.min_area as i64 || c.area > rule.max_area {
                 return false;
             }
             let r = c.rect();
@@ -241,6 +254,7 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
             } else {
                 i32::MAX
             },
+            max_area: (MASK_MAX_BLOB * fp.width as f64 * fp.height as f64) as i64,
         };
         // On a level half the size when the square is large: the blobs'
         // joining, labelling and dilation only mark regions, and cost a
@@ -258,6 +272,7 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
             let coarse_rule = BlobRule {
                 min_area: (rule.min_area + f * f - 1) / (f * f),
                 structure_min_length: rule.structure_min_length.saturating_add(f - 1) / f,
+                max_area: rule.max_area / (f * f) as i64,
             };
             let joined = keep_large_blobs(&pooled, coarse_square(join, f), coarse_rule)?;
             upsample_nearest(
@@ -352,6 +367,7 @@ mod tests {
         let rule = BlobRule {
             min_area: 1600,
             structure_min_length: i32::MAX,
+            max_area: i64::MAX,
         };
         let kept = keep_large_blobs(&m, 15, rule).unwrap();
         assert_eq!(*kept.at_2d::<u8>(50, 50).unwrap(), 0, "speck dropped");
@@ -556,5 +572,28 @@ mod tests {
         let kept = core::count_non_zero(&keep).unwrap() as f64 / keep.total() as f64;
         assert!(kept > 0.6, "only {:.0}% of the frame kept", 100.0 * kept);
         assert_eq!(*keep.at_2d::<u8>(178, 310).unwrap(), 0, "word masked");
+    }
+
+    /// A white surface over 40% of the frame (sky, a white wall, a sunlit
+    /// seabed) above water: it is no label, and its edge stays visible;
+    /// a word-sized white blob beside it is still masked.
+    #[test]
+    fn a_frame_sized_white_surface_is_not_masked() {
+        let mut img = blue_green_water();
+        fill(&mut img, Rect::new(0, 0, 640, 144), Scalar::all(250.0));
+        fill(&mut img, Rect::new(480, 280, 40, 12), Scalar::all(250.0));
+        let pre = preprocess(&img).unwrap();
+        let (keep, _) = default_mask(&pre);
+        let at = |y: i32, x: i32| *keep.at_2d::<u8>(y, x).unwrap();
+        assert_eq!(at(150, 320), 255, "edge below the surface visible");
+        assert_eq!(at(100, 320), 255, "the surface itself visible");
+        assert_eq!(at(286, 500), 0, "word masked");
+        let thesis = Params::default().thesis();
+        let keep = interference_mask(&pre, &thesis, &thesis.for_frame(640, 360)).unwrap();
+        assert_eq!(
+            *keep.at_2d::<u8>(150, 320).unwrap(),
+            0,
+            "the thesis masks it"
+        );
     }
 }
