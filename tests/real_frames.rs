@@ -134,16 +134,18 @@ fn york_urban_photographs_analyse_cleanly() {
         errors.len(),
         gt.len()
     );
+    // Regression gates: 48 of 51 found before departure 48, 50 with it.
     assert!(
-        errors.len() >= gt.len() / 2,
+        10 * errors.len() >= 9 * gt.len(),
         "VP found in only {} images",
         errors.len()
     );
-    // Regression gate: 1.68 deg when set (the spherical estimator), 2.09
-    // after the line mask kept beams, 1.59 with the point refined on the
-    // strongest 64 vertical Hough lines, each fitted to its edge.
+    // 1.68 deg when set (the spherical estimator), 2.09 after the line
+    // mask kept beams, 1.59 with the point refined on the strongest 64
+    // vertical Hough lines, each fitted to its edge, 1.29 with frame-sized
+    // mask blobs kept visible (departure 48).
     assert!(
-        median <= 1.8,
-        "median vertical VP error {median:.2} deg > 1.8"
+        median <= 1.5,
+        "median vertical VP error {median:.2} deg > 1.5"
     );
 }
