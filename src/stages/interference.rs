@@ -539,13 +539,7 @@ mod tests {
     /// hue yellow-green) must not mask the frame; the word still must be.
     #[test]
     fn grain_in_dim_water_does_not_mask_the_frame() {
-        let mut state = 777u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 33) as i32
-        };
+        let mut rng = crate::synth::noise::Rng::new(777);
         let mut img = Mat::new_rows_cols_with_default(
             360,
             640,
@@ -556,7 +550,7 @@ mod tests {
         // In 2x2 blocks, as 4:2:0 chroma leaves a codec's noise.
         for y in (0..360).step_by(2) {
             for x in (0..640).step_by(2) {
-                let noise: [i32; 3] = [0, 1, 2].map(|_| next() % 61 - 30);
+                let noise: [i32; 3] = [0, 1, 2].map(|_| (rng.next_u64() % 61) as i32 - 30);
                 for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
                     let px = img.at_2d_mut::<core::Vec3b>(y + dy, x + dx).unwrap();
                     for c in 0..3 {
