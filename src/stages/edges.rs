@@ -212,22 +212,13 @@ pub fn grain(img: &Mat) -> Result<f64> {
         let response = |i: usize| {
             (above[i] as i32 - 2 * middle[i] as i32 + below[i] as i32).unsigned_abs() as usize
         };
-        let count = (w - 1) / 2;
-        let mut i = 0;
-        while i + 2 < 2 * count {
-            hist[0][response(i)] += 1;
-            hist[1][response(i + 2)] += 1;
-            i += 4;
+        for (k, i) in (0..w - 2).step_by(2).enumerate() {
+            hist[k & 1][response(i)] += 1;
+            n += 1;
         }
-        if i < 2 * count {
-            hist[0][response(i)] += 1;
-        }
-        n += count as u64;
         std::mem::swap(&mut above, &mut below);
     }
-    let merged: Vec<u64> = (0..4081)
-        .map(|i| hist[0][i] as u64 + hist[1][i] as u64)
-        .collect();
+    let merged: [u64; 4081] = std::array::from_fn(|i| hist[0][i] as u64 + hist[1][i] as u64);
     Ok(quantile_of(&merged, n, 0.5))
 }
 

@@ -154,7 +154,7 @@ pub struct BlobRule {
 /// frame) nor overlay text, but sky, a white wall, a sunlit seabed or a
 /// close yellow surface, and the thesis's mask erased the structure's
 /// lines with it. York Urban photographs had 4-37% of the frame left for
-/// lines (13 of 51 below 40%).
+/// lines (14 of 51 below 40%).
 pub const MASK_MAX_BLOB: f64 = 0.2;
 
 /// A structure blob spans at least this fraction of the frame width.
