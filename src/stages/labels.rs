@@ -550,6 +550,27 @@ fn grow_plates(
             rule,
         )?);
     }
+    // The third split, on tilted lines of the words still without a plate:
+    // only where they join (a lone word's window was split already), and
+    // last, so that words of two level lines are not joined across them.
+    let unplated: Vec<Rect> = unplated
+        .into_iter()
+        .filter(|w| !seeded_plates.iter().any(|p| within(p, w)))
+        .collect();
+    for line in merge_lines(unplated.clone(), MAX_LINE_TILT_DEG) {
+        if unplated.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
+            continue;
+        }
+        seeded_plates.extend(plates_in_window(
+            &opened,
+            ink,
+            window_of(line),
+            line,
+            params,
+            Some(seeded),
+            rule,
+        )?);
+    }
     for word in unplated {
         let plated = plates
             .iter()
@@ -735,7 +756,12 @@ fn plates_in_window(
         if part.mean() - dark_mean < PLATE_CONTRAST.max(0.1 * (level - rule.veil).max(0.0)) {
             continue;
         }
-        if ink_fraction(&ink_window, r)? < params.label_min_ink {
+        let min_ink = if seeded.is_some() {
+            SPLIT_PLATE_INK * params.label_min_ink
+        } else {
+            params.label_min_ink
+        };
+        if ink_fraction(&ink_window, r)? < min_ink {
             continue;
         }
         let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
@@ -766,6 +792,17 @@ fn plates_in_window(
     }
     Ok(found)
 }
+
+/// Departure 49: a plate split around a whole line of words (the seeded
+/// splits of [`grow_plates`]) needs only this fraction of
+/// `--label-min-ink`. Its words passed the ink test as blobs, and dim text
+/// marks only its strokes' cores as ink: a legible far plate of set
+/// 6464's random walk, plate 10 grey levels over its surface and text 8
+/// under it, had 1.8% of its box as ink, where lit plates have 5-15%.
+/// Visible-label F1 of sets 3838/6464 with 0.25, 0.4, 0.6 and 1: 92.3,
+/// 92.4, 90.6 and 88.4%; TRANSDEC frames with a false label 26, 26, 25
+/// and 25 of 234.
+const SPLIT_PLATE_INK: f64 = 0.4;
 
 /// The ink level is at least this many times the 75th percentile of the
 /// frame's Weber black-hat (mostly noise and texture: text covers a small
@@ -918,12 +955,29 @@ pub fn merge_overlapping(rects: Vec<Rect>) -> Vec<Rect> {
 /// 2.5 times the taller height (blobs are about the x-height, a space
 /// between words often more). The 47 px blur joins letters, not words.
 pub fn merge_words(rects: Vec<Rect>) -> Vec<Rect> {
+    merge_lines(rects, 0.0)
+}
+
+/// [`merge_words`], also joining blobs without vertical overlap whose
+/// centres lie on a line tilted by at most `max_tilt_deg`: a plate on a
+/// module seen turned shows its words stepped, each blob's box clear of
+/// the next one's rows.
+pub fn merge_lines(rects: Vec<Rect>, max_tilt_deg: f64) -> Vec<Rect> {
+    let tilt = max_tilt_deg.to_radians().tan();
     merge_while(rects, |a, b| {
         let overlap = (a.y + a.height).min(b.y + b.height) - a.y.max(b.y);
         let gap = (a.x.max(b.x) - (a.x + a.width).min(b.x + b.width)).max(0);
-        overlap * 2 >= a.height.min(b.height) && 2 * gap <= 5 * a.height.max(b.height)
+        // Twice the centres' offsets, in whole pixels.
+        let dx = ((2 * a.x + a.width) - (2 * b.x + b.width)).abs() as f64;
+        let dy = ((2 * a.y + a.height) - (2 * b.y + b.height)).abs() as f64;
+        let level = overlap * 2 >= a.height.min(b.height);
+        (level || (dx > 0.0 && dy <= tilt * dx)) && 2 * gap <= 5 * a.height.max(b.height)
     })
 }
+
+/// Steepest text line whose stepped words the plate search joins (see
+/// [`merge_lines`]).
+pub const MAX_LINE_TILT_DEG: f64 = 30.0;
 
 /// The smallest box holding both.
 fn union(a: Rect, b: Rect) -> Rect {
@@ -1192,6 +1246,79 @@ mod tests {
         assert_eq!(
             m,
             vec![Rect::new(100, 100, 190, 44), Rect::new(100, 300, 80, 40)]
+        );
+    }
+
+    #[test]
+    fn stepped_words_of_a_tilted_line_merge_stacked_lines_do_not() {
+        // Set 6464's far plate "HV-578" turned by 18 deg, at 480 rows: the
+        // two word blobs share no row.
+        let words = vec![Rect::new(229, 116, 32, 18), Rect::new(296, 96, 28, 17)];
+        assert_eq!(merge_words(words.clone()).len(), 2);
+        assert_eq!(
+            merge_lines(words, MAX_LINE_TILT_DEG),
+            vec![Rect::new(229, 96, 95, 38)]
+        );
+        // Two lines of one plate, the second indented: 51 deg apart.
+        let stacked = vec![Rect::new(100, 100, 80, 40), Rect::new(140, 150, 80, 40)];
+        assert_eq!(merge_lines(stacked, MAX_LINE_TILT_DEG).len(), 2);
+    }
+
+    #[test]
+    fn dim_turned_plate_with_faint_text_is_found() {
+        // Set 6464's far plate "HV-578" (random walk, frame 5), measured
+        // in BGR: surface (30, 27, 9), plate (33, 42, 14), text
+        // (23, 24, 5), soft from the codec, its dash too faint to join
+        // the words. Turned by 18 deg its word blobs share no row, and its
+        // text marked 1.8% of the plate's box as ink.
+        let plate = Rect::new(250, 160, 150, 42);
+        let mut level = plate_on(
+            Scalar::new(30.0, 27.0, 9.0, 0.0),
+            plate,
+            Scalar::new(33.0, 42.0, 14.0, 0.0),
+        );
+        for (word, x) in [("HV", 262), ("578", 312)] {
+            imgproc::put_text(
+                &mut level,
+                word,
+                Point::new(x, 192),
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                0.6,
+                Scalar::new(23.0, 24.0, 5.0, 0.0),
+                1,
+                imgproc::LINE_AA,
+                false,
+            )
+            .unwrap();
+        }
+        let centre = core::Point2f::new(325.0, 181.0);
+        let turn = imgproc::get_rotation_matrix_2d(centre, 18.0, 1.0).unwrap();
+        let mut turned = Mat::default();
+        imgproc::warp_affine(
+            &level,
+            &mut turned,
+            &turn,
+            level.size().unwrap(),
+            imgproc::INTER_LINEAR,
+            core::BORDER_REPLICATE,
+            Scalar::all(0.0),
+        )
+        .unwrap();
+        let mut img = Mat::default();
+        imgproc::gaussian_blur_def(&turned, &mut img, Size::new(0, 0), 1.2).unwrap();
+        // The turned plate's bounding box.
+        let (c, s) = (18f64.to_radians().cos(), 18f64.to_radians().sin());
+        let (hw, hh) = (75.0 * c + 21.0 * s, 75.0 * s + 21.0 * c);
+        let truth = Rect::new(
+            (325.0 - hw) as i32,
+            (181.0 - hh) as i32,
+            (2.0 * hw) as i32,
+            (2.0 * hh) as i32,
+        );
+        let found = run(&img);
+        assert!(
+            found.iter().any(|b| iou(b, truth) >= 0.5),
+            "{found:?} {truth:?}"
         );
     }
 
