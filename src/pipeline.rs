@@ -674,4 +674,55 @@ mod tests {
             r.reference.line().image_angle_deg()
         );
     }
+
+    /// Dim green water (BGR 22, 30, 8) with heavy grain (+-22 levels per
+    /// channel, measured grain 23, as FFmpeg's `noise=alls=22` leaves on a
+    /// dark rendered frame) and a module beam 7 levels brighter, tilted by
+    /// 8 deg: plain to see, but with the configured edge blur Canny's
+    /// thresholds over the grain left no Hough line (departure 50).
+    #[test]
+    fn a_dim_beam_in_heavy_grain_is_the_reference() {
+        let (w, h) = (853, 480);
+        let mut img = Mat::new_rows_cols_with_default(
+            h,
+            w,
+            opencv::core::CV_8UC3,
+            Scalar::new(22.0, 30.0, 8.0, 0.0),
+        )
+        .unwrap();
+        let rise = (w as f64 * 8f64.to_radians().tan()) as i32;
+        let beam: opencv::core::Vector<CvPoint> = [
+            CvPoint::new(0, 200),
+            CvPoint::new(w, 200 - rise),
+            CvPoint::new(w, 230 - rise),
+            CvPoint::new(0, 230),
+        ]
+        .into_iter()
+        .collect();
+        imgproc::fill_convex_poly(
+            &mut img,
+            &beam,
+            Scalar::new(10.0, 37.0, 27.0, 0.0),
+            imgproc::LINE_AA,
+            0,
+        )
+        .unwrap();
+        let mut rng = crate::synth::noise::Rng::new(11);
+        for y in 0..h {
+            for x in 0..w {
+                let px = img.at_2d_mut::<opencv::core::Vec3b>(y, x).unwrap();
+                for c in 0..3 {
+                    let grain = (rng.next_u64() % 45) as i32 - 22;
+                    px[c] = (px[c] as i32 + grain).clamp(0, 255) as u8;
+                }
+            }
+        }
+        let a = Pipeline::new(Params::default()).analyze(&img).unwrap();
+        let r = a.rotation.expect("the beam is the reference");
+        assert!(
+            (r.reference.line().image_angle_deg().abs() - 8.0).abs() < 1.0,
+            "reference at {} deg",
+            r.reference.line().image_angle_deg()
+        );
+    }
 }

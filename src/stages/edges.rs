@@ -101,10 +101,15 @@ pub fn edge_map(
 ) -> Result<EdgeMap> {
     let mut vs = Mat::default();
     core::subtract_def(&pre.v, &pre.s, &mut vs)?;
+    let blur = if params.thesis_method {
+        fp.blur
+    } else {
+        blur_for_grain(fp.blur, pre.gray_grain()?)
+    };
     let mut blurred = Mat::default();
-    imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(fp.blur, fp.blur), 0.0)?;
+    imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(blur, blur), 0.0)?;
     let mut canny = Mat::default();
-    let (low, high) = above_grain(&vs, fp.blur, (params.canny_low, params.canny_high), params)?;
+    let (low, high) = above_grain(&vs, blur, (params.canny_low, params.canny_high), params)?;
     imgproc::canny_def(&blurred, &mut canny, low, high)?;
     if params.grey_edges {
         // Departure: V - S only shows grey structure against saturated water;
@@ -112,13 +117,13 @@ pub fn edge_map(
         // its brightness steps remain.
         let stretched = stretch_with(&pre.gray, pre.gray_histogram()?)?;
         let mut grey = Mat::default();
-        imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(fp.blur, fp.blur), 0.0)?;
+        imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(blur, blur), 0.0)?;
         let mut grey_edges = Mat::default();
         // Grey holds texture that V - S suppresses: less eager hysteresis
         // than the thesis's (3, 40), which was tuned for V - S.
         let (low, high) = above_grain(
             &stretched,
-            fp.blur,
+            blur,
             (params.canny_low.max(8.0), params.canny_high.max(35.0)),
             params,
         )?;
@@ -134,6 +139,34 @@ pub fn edge_map(
     core::bitwise_and_def(&canny, keep_mask, &mut edges)?;
     Ok(EdgeMap { edges })
 }
+
+/// Departure 50: the edge blur's kernel (px, odd) for a frame whose grey
+/// image has `grain` (see [`grain`]). The grain's gradient after a blur
+/// falls with the square of its width, a step's only with the width, so
+/// in heavy grain a wider blur lifts a dim beam's edge above thresholds
+/// that [`above_grain`] must keep over the grain. Above
+/// [`GRAIN_BLUR_FROM`] the width grows with the square root of the grain,
+/// which holds the grain's gradient after the blur where that much grain
+/// left it, at most [`GRAIN_BLUR_MAX`] times.
+pub fn blur_for_grain(blur: i32, grain: f64) -> i32 {
+    if grain <= GRAIN_BLUR_FROM {
+        return blur;
+    }
+    let k = (blur as f64 * (grain / GRAIN_BLUR_FROM).sqrt().min(GRAIN_BLUR_MAX)).round() as i32;
+    k | 1
+}
+
+/// Grain (levels) up to which the edge blur stays as given: clean
+/// rendered frames measure 0-1, the TRANSDEC pool frames 0-5, York Urban
+/// 1-13 (texture), 14 levels of added grain 14-15 and 22 levels 21-24.
+/// Turn accuracy with 22 levels of grain on sets 1357/2468 from 8, 12
+/// and 16: 83.7, 96.2 and 90.9% (74.5% with the blur as given).
+pub const GRAIN_BLUR_FROM: f64 = 12.0;
+
+/// Widest edge blur in grain, as a multiple of the configured one: a
+/// blur much wider than a beam's edges merges them. Turn accuracy with 22
+/// levels of grain on sets 1357/2468 at 1.5 and 2: 94.2 and 96.2%.
+pub const GRAIN_BLUR_MAX: f64 = 2.0;
 
 /// Canny's hysteresis thresholds for `image` blurred by a Gaussian of
 /// `blur` px, raised to [`GRAIN_LOW`] and [`GRAIN_HIGH`] times the
