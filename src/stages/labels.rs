@@ -1067,6 +1067,22 @@ mod tests {
         img
     }
 
+    /// Anti-aliased Hershey text, as the renderer draws plates' text.
+    fn write(img: &mut Mat, text: &str, at: Point, scale: f64, colour: Scalar, thickness: i32) {
+        imgproc::put_text(
+            img,
+            text,
+            at,
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            scale,
+            colour,
+            thickness,
+            imgproc::LINE_AA,
+            false,
+        )
+        .unwrap();
+    }
+
     /// IoU of a found box with a true one.
     fn iou(b: &LabelBox, t: Rect) -> f64 {
         let ix = ((b.x + b.w).min(t.x + t.width) - b.x.max(t.x)).max(0);
@@ -1106,18 +1122,7 @@ mod tests {
             ),
             ("HDG 066", Point::new(overlay_x, 24), Scalar::all(250.0), 2),
         ] {
-            imgproc::put_text(
-                &mut img,
-                text,
-                at,
-                imgproc::FONT_HERSHEY_SIMPLEX,
-                0.8,
-                colour,
-                thickness,
-                imgproc::LINE_AA,
-                false,
-            )
-            .unwrap();
+            write(&mut img, text, at, 0.8, colour, thickness);
         }
         let found = run(&img);
         assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
@@ -1135,18 +1140,14 @@ mod tests {
             plate,
             Scalar::new(46.0, 42.0, 25.0, 0.0),
         );
-        imgproc::put_text(
+        write(
             &mut img,
             "HV-588A",
             Point::new(312, 92),
-            imgproc::FONT_HERSHEY_SIMPLEX,
             0.9,
             Scalar::new(32.0, 20.0, 6.0, 0.0),
             2,
-            imgproc::LINE_AA,
-            false,
-        )
-        .unwrap();
+        );
         let found = run(&img);
         assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
     }
@@ -1171,18 +1172,14 @@ mod tests {
             0,
         )
         .unwrap();
-        imgproc::put_text(
+        write(
             &mut img,
             "CV-624",
             Point::new(318, 158),
-            imgproc::FONT_HERSHEY_SIMPLEX,
             1.0,
             Scalar::all(98.0),
             3,
-            imgproc::LINE_AA,
-            false,
-        )
-        .unwrap();
+        );
         let found = run(&img);
         assert!(found.iter().any(|b| iou(b, plate) >= 0.7), "{found:?}");
     }
@@ -1278,18 +1275,14 @@ mod tests {
             Scalar::new(33.0, 42.0, 14.0, 0.0),
         );
         for (word, x) in [("HV", 262), ("578", 312)] {
-            imgproc::put_text(
+            write(
                 &mut level,
                 word,
                 Point::new(x, 192),
-                imgproc::FONT_HERSHEY_SIMPLEX,
                 0.6,
                 Scalar::new(23.0, 24.0, 5.0, 0.0),
                 1,
-                imgproc::LINE_AA,
-                false,
-            )
-            .unwrap();
+            );
         }
         let centre = core::Point2f::new(325.0, 181.0);
         let turn = imgproc::get_rotation_matrix_2d(centre, 18.0, 1.0).unwrap();
