@@ -72,14 +72,20 @@ mod tests {
         assert!(cpu_seconds() > before);
     }
 
+    /// Measured while the block is resident, not against a base taken
+    /// before it: tests run in parallel in one process, and memory another
+    /// test frees between the two readings let the block reuse it (a
+    /// clean-clone CI run read a rise of 59.9 MiB for 64).
     #[test]
     fn peak_rss_covers_a_large_allocation() {
-        let Some(base) = rss_bytes() else {
+        if rss_bytes().is_none() {
             return; // not Linux: nothing to check
-        };
+        }
         let block = vec![1u8; 64 << 20];
         std::hint::black_box(&block);
+        let now = rss_bytes().unwrap();
         let peak = peak_rss_bytes().unwrap();
-        assert!(peak >= base + (60 << 20), "peak {peak} base {base}");
+        assert!(now >= 64 << 20, "resident {now} with a 64 MiB block");
+        assert!(peak >= now, "peak {peak} below resident {now}");
     }
 }
