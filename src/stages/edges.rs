@@ -470,6 +470,19 @@ mod tests {
     }
 
     #[test]
+    fn edge_blur_widens_only_in_heavy_grain_and_at_most_twice() {
+        // Clean, textured and grain up to the threshold: as configured.
+        for grain in [0.0, 5.0, GRAIN_BLUR_FROM] {
+            assert_eq!(blur_for_grain(11, grain), 11);
+        }
+        // 22-24 levels: sqrt(2) wider, odd for OpenCV's kernel.
+        assert_eq!(blur_for_grain(11, 24.0), 17);
+        assert_eq!(blur_for_grain(10, 24.0), 15);
+        // Never more than twice, however grainy.
+        assert_eq!(blur_for_grain(11, 1000.0), 23);
+    }
+
+    #[test]
     fn grain_makes_no_edges_where_a_step_still_makes_one() {
         // Grey water with grain of +-25 levels and a lighter face from
         // x = 320; bright specks as marine snow.
