@@ -11,7 +11,6 @@ use opencv::core::{self, Mat, Rect, Scalar};
 use opencv::imgproc;
 use opencv::prelude::*;
 
-/// Paints a `border`-pixel frame of 255 into a single-channel mask.
 /// Widths of the black bands along the frame's left, top, right and bottom
 /// sides (pillar- and letterboxing, an analog capture's blanking): rows or
 /// columns that are black from end to end, up to [`MAX_BAND`] of the
@@ -78,6 +77,7 @@ pub fn paint_border_beyond(mask: &mut Mat, border: i32, bands: [i32; 4]) -> Resu
     Ok(())
 }
 
+/// Paints a `border`-pixel frame of 255 into a single-channel mask.
 pub fn paint_border(mask: &mut Mat, border: i32) -> Result<()> {
     if border <= 0 {
         return Ok(());

@@ -8,7 +8,7 @@
 //! This stage must not use the line-extraction mask, which erases exactly
 //! those plates; it masks only overlay text and the frame border.
 
-use super::interference::paint_border;
+use super::interference::{paint_border, paint_border_beyond};
 use super::preprocess::Preprocessed;
 use crate::params::{FrameParams, Params};
 use anyhow::Result;
@@ -114,7 +114,7 @@ pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Re
     if params.thesis_method {
         paint_border(&mut mask, fp.border)?;
     } else {
-        super::interference::paint_border_beyond(&mut mask, fp.label_border, pre.black_bands()?)?;
+        paint_border_beyond(&mut mask, fp.label_border, pre.black_bands()?)?;
     }
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;
@@ -536,7 +536,8 @@ fn grow_plates(
     // the window of one of its words.
     let seeded = Seeded { keep: keep_mask };
     let mut seeded_plates = Vec::new();
-    for line in merge_words(unplated.clone()) {
+    let level_lines = merge_words(unplated.clone());
+    for &line in &level_lines {
         if plates.iter().any(|p| within(p, &line)) {
             continue;
         }
@@ -551,14 +552,15 @@ fn grow_plates(
         )?);
     }
     // The third split, on tilted lines of the words still without a plate:
-    // only where they join (a lone word's window was split already), and
-    // last, so that words of two level lines are not joined across them.
+    // only lines the level join did not make (their windows were split
+    // already), and last, so that words of two level lines are not joined
+    // across them.
     let unplated: Vec<Rect> = unplated
         .into_iter()
         .filter(|w| !seeded_plates.iter().any(|p| within(p, w)))
         .collect();
     for line in merge_lines(unplated.clone(), MAX_LINE_TILT_DEG) {
-        if unplated.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
+        if level_lines.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
             continue;
         }
         seeded_plates.extend(plates_in_window(
