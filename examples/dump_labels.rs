@@ -15,7 +15,7 @@ fn main() -> anyhow::Result<()> {
     let img = preprocess::to_bgr8(&imgcodecs::imread_def(input)?)?;
     let pre = preprocess::preprocess(&img)?;
     let fp = Params::default().for_frame(pre.width, pre.height);
-    let (_, black) = labels::shadow_model(&pre, &fp, labels::Reading::GreyMinusV)?;
+    let (_, black) = labels::shadow_model(&pre, &fp.labels, labels::Reading::GreyMinusV)?;
     let mut shown = Mat::default();
     black.convert_to(&mut shown, core::CV_8U, 4.0, 0.0)?;
     imgcodecs::imwrite_def(out, &shown)?;

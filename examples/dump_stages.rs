@@ -1,12 +1,17 @@
-//! Writes the intermediate images of the line and label stages for one
-//! image, to look at what each stage sees:
+//! Writes the intermediate images of one image's analysis, as the
+//! pipeline ran them (downscaling and masks included), to look at what
+//! each stage sees: `OUTDIR/frame_000000/<stage>.png`.
 //!
 //!     cargo run --example dump_stages -- IMAGE OUTDIR
+//!
+//! `rovvision guide --debug-stages DIR` does the same for every frame of
+//! a video.
 
 use anyhow::{Context, Result};
 use opencv::imgcodecs;
 use rovvision::params::Params;
-use rovvision::stages::{edges, interference, labels, preprocess};
+use rovvision::pipeline::{Pipeline, StageImageDir};
+use std::path::Path;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -14,18 +19,15 @@ fn main() -> Result<()> {
         args.first().context("IMAGE")?,
         args.get(1).context("OUTDIR")?,
     );
-    std::fs::create_dir_all(out)?;
-    let img = preprocess::to_bgr8(&imgcodecs::imread_def(input)?)?;
-    let pre = preprocess::preprocess(&img)?;
-    let params = Params::default();
-    let fp = params.for_frame(pre.width, pre.height);
-    let mask = interference::interference_mask(&pre, &params, &fp)?;
-    let em = edges::edge_map(&pre, &mask, &params, &fp)?;
-    let keep = labels::overlay_mask(&pre, &params, &fp)?;
-    let write =
-        |name: &str, m: &opencv::core::Mat| imgcodecs::imwrite_def(&format!("{out}/{name}.png"), m);
-    write("line_mask", &mask)?;
-    write("edges", &em.edges)?;
-    write("label_mask", &keep)?;
+    let img = imgcodecs::imread_def(input)?;
+    let pipeline = Pipeline::new(Params::default());
+    let mut trace = StageImageDir::new(Path::new(out), 0);
+    let a = pipeline.analyze_traced(&img, &mut trace)?;
+    println!(
+        "{} lines, {} labels, suggestion {}",
+        a.lines.len(),
+        a.labels.len(),
+        a.suggestion.as_str()
+    );
     Ok(())
 }

@@ -1,59 +1,39 @@
-//! Times the line-mask, edge and label stages on one image, 50 rounds each,
-//! single-threaded, at the analysis height:
+//! Times the pipeline's stage groups on one image, 50 rounds,
+//! single-threaded, through the pipeline's trace hook (the same chain
+//! `guide` runs):
 //!
-//!     cargo run --release --example stage_costs -- IMAGE [ROWS]
+//!     cargo run --release --example stage_costs -- IMAGE
 use anyhow::Context;
-use opencv::core::{self, Mat, Size};
+use opencv::core;
 use opencv::imgcodecs;
-use opencv::imgproc;
-use opencv::prelude::*;
 use rovvision::params::Params;
-use rovvision::stages::{edges, hough, interference, labels, preprocess};
-use std::time::Instant;
+use rovvision::pipeline::{Pipeline, StageTimings, Trace};
+use std::collections::BTreeMap;
 
-fn time<T>(name: &str, mut f: impl FnMut() -> anyhow::Result<T>) -> anyhow::Result<T> {
-    let rounds = 50;
-    let start = Instant::now();
-    let mut out = None;
-    for _ in 0..rounds {
-        out = Some(f()?);
+/// Sums each stage group's time over the rounds.
+#[derive(Default)]
+struct Timings(BTreeMap<&'static str, f64>);
+
+impl Trace for Timings {
+    fn timing(&mut self, stage: &'static str, seconds: f64) {
+        *self.0.entry(stage).or_default() += seconds;
     }
-    println!(
-        "{name:<24} {:>7.3} ms",
-        start.elapsed().as_secs_f64() * 1000.0 / rounds as f64
-    );
-    Ok(out.unwrap())
 }
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let input = args.first().context("IMAGE")?;
-    let rows: i32 = args.get(1).map_or(Ok(480), |s| s.parse())?;
     core::set_num_threads(1)?;
-    let img = preprocess::to_bgr8(&imgcodecs::imread_def(input)?)?;
-    let cols = (img.cols() as f64 * rows as f64 / img.rows() as f64).round() as i32;
-    let mut small = Mat::default();
-    imgproc::resize(
-        &img,
-        &mut small,
-        Size::new(cols, rows),
-        0.0,
-        0.0,
-        imgproc::INTER_AREA,
-    )?;
-    let params = Params::default();
-    let fp = params.for_frame(cols as u32, rows as u32);
-    let pre = time("preprocess", || preprocess::preprocess(&small))?;
-    let keep = time("overlay mask", || labels::overlay_mask(&pre, &params, &fp))?;
-    let mask = time("interference mask", || {
-        interference::interference_mask(&pre, &params, &fp)
-    })?;
-    time("grain estimate", || edges::grain(&pre.gray))?;
-    let em = time("edges", || edges::edge_map(&pre, &mask, &params, &fp))?;
-    time("hough", || hough::hough_lines(&em.edges, &params, &fp))?;
-    time("edge points", || em.points())?;
-    time("labels", || {
-        labels::detect_labels(&pre, &keep, &params, &fp)
-    })?;
+    let img = imgcodecs::imread_def(input)?;
+    let pipeline = Pipeline::new(Params::default());
+    let rounds = 50;
+    let mut timings = Timings::default();
+    for _ in 0..rounds {
+        pipeline.analyze_traced(&img, &mut timings)?;
+    }
+    for name in StageTimings::NAMES {
+        let ms = timings.0.get(name).copied().unwrap_or(0.0) * 1000.0 / rounds as f64;
+        println!("{name:<24} {ms:>7.3} ms");
+    }
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! into the library's `Params`.
 
 use clap::{Args, Parser, Subcommand};
-use rovvision::params::{CameraParams, Params};
+use rovvision::params::{CameraParams, Departure, Departures, Params};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -14,7 +14,7 @@ use std::path::PathBuf;
 subsea module's structure lines, estimates the vehicle's yaw error against the nearest \
 top-surface edge, the sideways offset to that edge's midpoint, the vertical vanishing point and \
 the valve label boxes, and suggests the next move (rotate first, then sway). \
-Geometry and output follow SPEC.md; the method is Chen (NTNU 2018).\n\n\
+Geometry and output are described in docs/format.md; the method (Chen, NTNU 2018) and this tool's departures from it in docs/method.md.\n\n\
 Exit codes: 0 success, 1 internal error, 2 invalid usage or option value, 3 input missing, \
 empty, unreadable or not a video/image, 4 output cannot be written, 5 output written but some \
 frames could not be decoded or analysed (summary says \"complete\": false), 130/143 guide \
@@ -43,6 +43,17 @@ pub enum Command {
     Batch(BatchArgs),
     /// Compare two guide output folders frame by frame (guidance and annotated images); exit 1 on a difference.
     Diff(DiffArgs),
+    /// List the departures from the thesis method: the names `--without` takes, why each departs, the test that pins it.
+    Departures,
+    /// List every analysis parameter: option, default, unit, valid range, scaling with the frame, group, meaning.
+    Params(ParamsArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ParamsArgs {
+    /// Print the table as Markdown (as docs/parameters.md holds it).
+    #[arg(long)]
+    pub markdown: bool,
 }
 
 #[derive(Args, Debug)]
@@ -203,10 +214,10 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 720)]
     pub height: u32,
     /// Camera horizontal field of view, degrees.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = CameraParams::default().hfov_deg)]
     pub hfov_deg: f64,
     /// Camera tilt below the horizontal, degrees.
-    #[arg(long, default_value_t = 45.0)]
+    #[arg(long, default_value_t = CameraParams::default().tilt_deg)]
     pub tilt_deg: f64,
     /// Frame rate of the clips.
     #[arg(long, default_value_t = 12.0)]
@@ -249,6 +260,9 @@ pub struct GuideRunArgs {
     /// Also write the annotated video (annotated.mp4, MPEG-4 part 2).
     #[arg(long)]
     pub video_out: bool,
+    /// Also write each analysed frame's intermediate images (what each stage saw: analysed frame, overlay mask, line mask, edges) to DIR/frame_NNNNNN/, as the pipeline ran them.
+    #[arg(long, value_name = "DIR")]
+    pub debug_stages: Option<PathBuf>,
     /// No progress line on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -311,197 +325,69 @@ fn non_negative(s: &str) -> Result<f64, String> {
     }
 }
 
-/// Camera model and every thesis parameter, with the thesis defaults.
-/// Pixel sizes are stated for a 720-pixel-high frame and scaled with the
-/// frame height unless --no-scale is given.
-#[derive(Args, Debug, Clone)]
+/// Every analysis option: the declared parameters of `rovvision::params`
+/// (one definition each: help, default, range and heading come from the
+/// declaration) and the departure switches.
+#[derive(Debug, Clone)]
 pub struct AnalysisArgs {
-    /// Camera horizontal field of view, degrees (0 < hfov < 180). Sets f = (w/2)/tan(hfov/2).
-    #[arg(
-        long,
-        default_value_t = 60.0,
-        allow_negative_numbers = true,
-        help_heading = "Camera"
-    )]
-    pub hfov_deg: f64,
-    /// Camera tilt below the horizontal, degrees (0 < tilt < 90).
-    #[arg(
-        long,
-        default_value_t = 45.0,
-        allow_negative_numbers = true,
-        help_heading = "Camera"
-    )]
-    pub tilt_deg: f64,
-    /// Camera height above the module's top surface, metres; adds translation.offset_m.
-    #[arg(long, allow_negative_numbers = true, help_heading = "Camera")]
-    pub camera_height_m: Option<f64>,
-
-    /// A top-edge segment shorter than this fraction of the frame width cannot be the reference line.
-    #[arg(long, default_value_t = 0.15, help_heading = "Guidance")]
-    pub reference_min_length: f64,
-    /// |yaw correction| below this many degrees is "hold".
-    #[arg(long, default_value_t = 1.0, help_heading = "Guidance")]
-    pub yaw_tolerance_deg: f64,
-    /// |lateral target offset| below this fraction of the frame width is "hold".
-    #[arg(long, default_value_t = 0.03, help_heading = "Guidance")]
-    pub offset_tolerance: f64,
-    /// Thesis step-1 sway before each turn, metres (half the vehicle width).
-    #[arg(long, default_value_t = 0.85, help_heading = "Guidance")]
-    pub maneuver_sway_m: f64,
-
-    /// Run the thesis method alone, with SPEC's fixes but none of this tool's departures (README): for comparison.
-    #[arg(long, help_heading = "Lines")]
-    pub thesis_method: bool,
-    /// Use pixel sizes as given instead of scaling them with the frame height.
-    #[arg(long, help_heading = "Lines")]
-    pub no_scale: bool,
-    /// Analyse frames more than a quarter taller than this many rows downscaled to it (results are given in full-resolution pixels); 0 = native resolution, the full-resolution pipeline.
-    #[arg(long, value_name = "ROWS", default_value_t = rovvision::params::DEFAULT_ANALYSIS_HEIGHT, help_heading = "Performance")]
-    pub analysis_height: u32,
-    /// Rows for the label stage alone (small text reads better with more; 0 = native). Default: as --analysis-height.
-    #[arg(long, value_name = "ROWS", help_heading = "Performance")]
-    pub label_height: Option<u32>,
-    /// Interference mask threshold on (S-H)+(V-S).
-    #[arg(long, default_value_t = 200.0, help_heading = "Lines")]
-    pub mask_threshold: f64,
-    /// Interference mask dilation (square), px at 720 px frame height (scaled with the frame).
-    #[arg(long, default_value_t = 80.0, help_heading = "Lines")]
-    pub mask_dilate_px: f64,
-    /// Masked frame border, px at 720 px frame height.
-    #[arg(long, default_value_t = 10.0, help_heading = "Lines")]
-    pub border_px: f64,
-    /// Gaussian blur of V-S before Canny, px at 720 px frame height (made odd).
-    #[arg(long, default_value_t = 15.0, help_heading = "Lines")]
-    pub blur_px: f64,
-    /// Canny low threshold.
-    #[arg(long, default_value_t = 3.0, help_heading = "Lines")]
-    pub canny_low: f64,
-    /// Canny high threshold.
-    #[arg(long, default_value_t = 40.0, help_heading = "Lines")]
-    pub canny_high: f64,
-    /// Edges from V-S only, as the thesis (default: also from the grey image, for colour-cast water).
-    #[arg(long, help_heading = "Lines")]
-    pub no_grey_edges: bool,
-    /// Edge chains spanning fewer px than this (at 720 px frame height) in x and y, and about as tall as wide, are dropped: rings of marine snow, speckle (short straight fragments of weak edges stay). 0 = keep all.
-    #[arg(long, default_value_t = 15.0, allow_negative_numbers = true, value_parser = non_negative, help_heading = "Lines")]
-    pub edge_min_extent_px: f64,
-    /// Let thin ridge or groove lines (same surface on both sides: cables, cracks) and lines with under 2.5 grey levels between their sides be the reference edge, as the thesis does.
-    #[arg(long, help_heading = "Lines")]
-    pub allow_ridges: bool,
-    /// Erase long thin yellow or white blobs (beams, pipes: at least a quarter of the frame width long, 8:1) with the labels, as the thesis's mask does (default: they stay, their edges are structure lines).
-    #[arg(long, help_heading = "Lines")]
-    pub mask_beams: bool,
-    /// Video: judge every frame alone, as the thesis (default: a frame whose reference edge jumps away from the edge tracked over the last frames takes its own candidate that continues the track).
-    #[arg(long, help_heading = "Guidance")]
-    pub independent_frames: bool,
-    /// Hough distance resolution, px.
-    #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
-    pub hough_rho_px: f64,
-    /// Hough angle resolution, degrees.
-    #[arg(long, default_value_t = 1.0, help_heading = "Lines")]
-    pub hough_theta_deg: f64,
-    /// Hough accumulator threshold, votes at 720 px frame height (scaled like a length).
-    #[arg(long, default_value_t = 60.0, help_heading = "Lines")]
-    pub hough_votes: f64,
-    /// At most this many Hough lines (strongest first) are merged.
-    #[arg(long, default_value_t = 400, help_heading = "Lines")]
-    pub hough_max_lines: usize,
-    /// Duplicate lines: largest normal-angle difference, radians.
-    #[arg(long, default_value_t = 0.25, help_heading = "Lines")]
-    pub merge_theta_rad: f64,
-    /// Duplicate lines: largest rho difference, px at 720 px frame height.
-    #[arg(long, default_value_t = 40.0, help_heading = "Lines")]
-    pub merge_rho_px: f64,
-    /// Keep Hough's quantised lines instead of fitting them to their edge pixels (thesis behaviour).
-    #[arg(long, help_heading = "Lines")]
-    pub no_refine: bool,
-
-    /// Label stage: closing ("shadow model") kernel, px at 720 px frame height.
-    #[arg(long, default_value_t = 11.0, help_heading = "Labels")]
-    pub label_close_px: f64,
-    /// Label stage: Gaussian blur before Otsu, px at 720 px frame height (made odd).
-    #[arg(long, default_value_t = 47.0, help_heading = "Labels")]
-    pub label_blur_px: f64,
-    /// Label stage: black-hat responses below this many grey levels are treated as sensor noise.
-    #[arg(long, default_value_t = 12.0, help_heading = "Labels")]
-    pub label_noise_floor: f64,
-    /// Label stage: Weber contrast (closing - V) / closing, scaled to 0-255, that counts as text ink.
-    #[arg(long, default_value_t = 35.0, help_heading = "Labels")]
-    pub label_ink_level: f64,
-    /// Label stage: text regions are where the blurred ink covers at least this fraction.
-    #[arg(long, default_value_t = 0.06, help_heading = "Labels")]
-    pub label_density: f64,
-    /// Label stage: least fraction of ink pixels in a box.
-    #[arg(long, default_value_t = 0.04, help_heading = "Labels")]
-    pub label_min_ink: f64,
-    /// Smallest label box, as a fraction of the frame area.
-    #[arg(long, default_value_t = 0.001, help_heading = "Labels")]
-    pub label_min_area: f64,
-    /// Largest label box, as a fraction of the frame area.
-    #[arg(long, default_value_t = 0.12, help_heading = "Labels")]
-    pub label_max_area: f64,
-    /// Smallest label box aspect (width / height); text lines are wide.
-    #[arg(long, default_value_t = 1.2, help_heading = "Labels")]
-    pub label_min_aspect: f64,
-    /// Largest label box aspect (width / height).
-    #[arg(long, default_value_t = 10.0, help_heading = "Labels")]
-    pub label_max_aspect: f64,
-    /// Overlay text is masked in bands this fraction of the height at the top and bottom.
-    #[arg(long, default_value_t = 0.12, help_heading = "Labels")]
-    pub overlay_band: f64,
+    params: Params,
 }
 
 impl AnalysisArgs {
+    /// The parameters the options give (not yet validated).
     pub fn params(&self) -> Params {
-        let p = Params {
-            thesis_method: false,
-            camera: CameraParams {
-                hfov_deg: self.hfov_deg,
-                tilt_deg: self.tilt_deg,
-                camera_height_m: self.camera_height_m,
-            },
-            scale_with_frame: !self.no_scale,
-            mask_threshold: self.mask_threshold,
-            mask_dilate_px: self.mask_dilate_px,
-            border_px: self.border_px,
-            blur_px: self.blur_px,
-            canny_low: self.canny_low,
-            canny_high: self.canny_high,
-            grey_edges: !self.no_grey_edges,
-            edge_min_extent_px: self.edge_min_extent_px,
-            reject_ridges: !self.allow_ridges,
-            unmask_structure: !self.mask_beams,
-            track_reference: !self.independent_frames,
-            hough_rho_px: self.hough_rho_px,
-            hough_theta_deg: self.hough_theta_deg,
-            hough_votes: self.hough_votes,
-            hough_max_lines: self.hough_max_lines,
-            merge_theta_rad: self.merge_theta_rad,
-            merge_rho_px: self.merge_rho_px,
-            refine_lines: !self.no_refine,
-            reference_min_length: self.reference_min_length,
-            yaw_tolerance_deg: self.yaw_tolerance_deg,
-            offset_tolerance: self.offset_tolerance,
-            maneuver_sway_m: self.maneuver_sway_m,
-            label_close_px: self.label_close_px,
-            label_blur_px: self.label_blur_px,
-            label_noise_floor: self.label_noise_floor,
-            label_ink_level: self.label_ink_level,
-            label_density: self.label_density,
-            label_min_ink: self.label_min_ink,
-            label_min_area: self.label_min_area,
-            label_max_area: self.label_max_area,
-            label_min_aspect: self.label_min_aspect,
-            label_max_aspect: self.label_max_aspect,
-            overlay_band: self.overlay_band,
-            analysis_height: self.analysis_height,
-            label_height: self.label_height,
-        };
-        if self.thesis_method {
-            p.thesis()
-        } else {
-            p
+        self.params.clone()
+    }
+}
+
+const THESIS_METHOD: &str = "thesis_method";
+const WITHOUT: &str = "without";
+
+impl clap::FromArgMatches for AnalysisArgs {
+    fn from_arg_matches(m: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        let mut params = Params::from_matches(m);
+        if m.get_flag(THESIS_METHOD) {
+            params.departures = Departures::none();
         }
+        for name in m.get_many::<String>(WITHOUT).into_iter().flatten() {
+            let d = Departures::by_name(name).expect("clap checked the name");
+            params.departures = params.departures.without(d);
+        }
+        Ok(AnalysisArgs { params })
+    }
+
+    fn update_from_arg_matches(&mut self, m: &clap::ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(m)?;
+        Ok(())
+    }
+}
+
+impl Args for AnalysisArgs {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        let names: Vec<&'static str> = Departure::ALL.iter().map(|d| d.name()).collect();
+        cmd.args(Params::args())
+            .arg(
+                clap::Arg::new(THESIS_METHOD)
+                    .long("thesis-method")
+                    .action(clap::ArgAction::SetTrue)
+                    .help("Run the thesis method alone (with the fixes of its listing's bugs), every departure off: for comparison")
+                    .help_heading("Departures"),
+            )
+            .arg(
+                clap::Arg::new(WITHOUT)
+                    .long("without")
+                    .value_name("DEPARTURE")
+                    .action(clap::ArgAction::Append)
+                    .value_delimiter(',')
+                    .value_parser(clap::builder::PossibleValuesParser::new(names))
+                    .hide_possible_values(true)
+                    .help("Turn one departure from the thesis off (repeatable or comma-separated), to measure it alone; `rovvision departures` lists them")
+                    .help_heading("Departures"),
+            )
+    }
+
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
     }
 }
 

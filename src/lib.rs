@@ -11,6 +11,7 @@ pub mod capture;
 pub mod error;
 pub mod eval;
 pub mod geometry;
+pub mod imaging;
 pub mod interrupt;
 pub mod output;
 pub mod params;

@@ -1,29 +1,23 @@
 //! The per-frame pipeline: chains the stages and yields one analysis.
 
-use crate::geometry::{Camera, Line, PixelScale, Point};
-use crate::params::Params;
-use crate::stages::classify::classify;
+use crate::geometry::{Camera, PixelScale, Point};
+use crate::params::{Departure, FrameSizes, Params};
+use crate::stages::classify::{classify_merged, EdgeEvidence};
 use crate::stages::edges::edge_map;
 use crate::stages::hough::hough_lines;
 use crate::stages::interference::interference_mask;
-use crate::stages::labels::{detect_labels, overlay_mask, LabelBox};
+use crate::stages::labels::{detect_labels, LabelBox, LabelConfig};
 use crate::stages::merge::{merge_duplicates, MergeTolerance};
+use crate::stages::overlay::overlay_mask;
 use crate::stages::preprocess::{preprocess, to_bgr8};
-use crate::stages::profile::edge_profile;
-use crate::stages::refine::{distinct, refine, RefineConfig, Segment};
+use crate::stages::refine::{RefineConfig, Segment};
 use crate::stages::rotation::{
-    estimate_rotation, maneuver, reference_candidates, reference_line, ClassifiedLine, Maneuver,
-    Rotation,
+    estimate_rotation, maneuver, reference_candidates, reference_line, surface_edges,
+    ClassifiedLine, Maneuver, Rotation, SurfaceRules,
 };
 use crate::stages::suggestion::{suggest, Suggestion};
-use crate::stages::translation::{
-    beam_extent, cornered_ends, estimate_translation, extend_faded_ends, extend_to_corners,
-    open_end_side, Translation, CORNER_REACH,
-};
-use crate::stages::vanishing::{
-    least_squares_intersection, refine_vertical_vanishing_point, vertical_vanishing_point,
-    AnchoredLine,
-};
+use crate::stages::translation::{lateral_target, TargetFrame, Translation};
+use crate::stages::vanishing::vanishing_point;
 use anyhow::Result;
 use opencv::core::{Mat, Size};
 use opencv::imgproc;
@@ -136,6 +130,69 @@ impl FrameAnalysis {
     }
 }
 
+/// Observes one frame's analysis: the intermediate images the stages
+/// pass on (to look at what each stage sees) and each stage group's wall
+/// time. `bench`, `guide --debug-stages` and the examples use it; the
+/// pipeline itself is the only chain of the stages.
+pub trait Trace {
+    /// Whether [`Trace::image`] is wanted (images are written only then).
+    fn wants_images(&self) -> bool {
+        false
+    }
+    /// An intermediate image, in the pixels the stage saw it.
+    fn image(&mut self, _stage: &'static str, _image: &Mat) -> Result<()> {
+        Ok(())
+    }
+    /// A stage group's wall time, seconds.
+    fn timing(&mut self, _stage: &'static str, _seconds: f64) {}
+}
+
+/// A trace that records nothing.
+pub struct NoTrace;
+
+impl Trace for NoTrace {}
+
+/// A trace that writes each image as `DIR/frame_NNNNNN/<stage>.png`.
+pub struct StageImageDir {
+    dir: std::path::PathBuf,
+}
+
+impl StageImageDir {
+    pub fn new(root: &std::path::Path, frame: u64) -> Self {
+        StageImageDir {
+            dir: root.join(format!("frame_{frame:06}")),
+        }
+    }
+}
+
+impl Trace for StageImageDir {
+    fn wants_images(&self) -> bool {
+        true
+    }
+
+    fn image(&mut self, stage: &'static str, image: &Mat) -> Result<()> {
+        use anyhow::Context;
+        std::fs::create_dir_all(&self.dir)
+            .with_context(|| format!("creating {}", self.dir.display()))?;
+        let path = self.dir.join(format!("{stage}.png"));
+        let ok = opencv::imgcodecs::imwrite_def(path.as_os_str(), image)?;
+        anyhow::ensure!(ok, "cannot write {}", path.display());
+        Ok(())
+    }
+}
+
+/// The names under which [`Trace::image`] receives the images.
+pub mod trace_images {
+    /// The frame the line stages analyse (after any downscaling), BGR.
+    pub const ANALYSED: &str = "analysed";
+    /// The overlay-text keep-mask (255 = visible), also the label stage's.
+    pub const OVERLAY_MASK: &str = "overlay_mask";
+    /// The line stages' keep-mask: interference and overlay masks.
+    pub const LINE_MASK: &str = "line_mask";
+    /// The masked Canny edges.
+    pub const EDGES: &str = "edges";
+}
+
 pub struct Pipeline {
     params: Params,
 }
@@ -155,6 +212,11 @@ impl Pipeline {
     /// stage at its own height); every pixel quantity in the result is in
     /// the input's pixels.
     pub fn analyze(&self, image: &Mat) -> Result<FrameAnalysis> {
+        self.analyze_traced(image, &mut NoTrace)
+    }
+
+    /// [`Pipeline::analyze`], telling `trace` what each stage saw.
+    pub fn analyze_traced(&self, image: &Mat, trace: &mut dyn Trace) -> Result<FrameAnalysis> {
         let started = Instant::now();
         let p = &self.params;
         let converted;
@@ -165,8 +227,8 @@ impl Pipeline {
             &converted
         };
         let full = (bgr.cols() as u32, bgr.rows() as u32);
-        let lines_size = scaled_size(full, p.analysis_height);
-        let label_size = scaled_size(full, p.label_height.unwrap_or(p.analysis_height));
+        let lines_size = scaled_size(full, p.frame.analysis_height);
+        let label_size = scaled_size(full, p.label_height());
         // Labels at their own height are found first: no line inside a
         // label plate may be the reference edge.
         let own_labels = if label_size == lines_size {
@@ -178,19 +240,22 @@ impl Pipeline {
         };
         let mut a = if lines_size == full {
             let given = own_labels.as_ref().map(|(l, _)| l.clone());
-            self.analyze_native(bgr, started, given)?
+            self.analyze_native(bgr, started, given, trace)?
         } else {
             let small = resize_area(bgr, lines_size)?;
             let to_small = PixelScale::between(full, lines_size);
             let given = own_labels
                 .as_ref()
                 .map(|(l, _)| l.iter().map(|b| b.rescaled(to_small, lines_size)).collect());
-            self.analyze_native(&small, started, given)?
+            self.analyze_native(&small, started, given, trace)?
                 .rescaled(PixelScale::between(lines_size, full), p)
         };
         if let Some((labels, seconds)) = own_labels {
             a.labels = labels;
             a.timings.labels += seconds;
+        }
+        for (name, seconds) in StageTimings::NAMES.iter().zip(a.timings.values()) {
+            trace.timing(name, seconds);
         }
         Ok(a)
     }
@@ -208,12 +273,20 @@ impl Pipeline {
         };
         let pre = preprocess(img)?;
         let fp = p.for_frame(size.0, size.1);
-        let keep = overlay_mask(&pre, p, &fp)?;
+        let keep = overlay_mask(&pre, &p.overlay, &fp.overlay, p.departures)?;
         let k = PixelScale::between(size, full);
-        Ok(detect_labels(&pre, &keep, p, &fp)?
+        Ok(detect_labels(&pre, &keep, self.label_config(&fp))?
             .into_iter()
             .map(|b| b.rescaled(k, full))
             .collect())
+    }
+
+    fn label_config<'a>(&'a self, fp: &'a FrameSizes) -> LabelConfig<'a> {
+        LabelConfig {
+            params: &self.params.labels,
+            sizes: &fp.labels,
+            departures: self.params.departures,
+        }
     }
 
     /// The stages at the image's own resolution; `started` is when the
@@ -225,8 +298,10 @@ impl Pipeline {
         bgr: &Mat,
         started: Instant,
         labels: Option<Vec<LabelBox>>,
+        trace: &mut dyn Trace,
     ) -> Result<FrameAnalysis> {
         let p = &self.params;
+        let on = |d| p.departures.on(d);
         let mut t = StageTimings::default();
         let mut clock = started;
         let mut lap = |slot: &mut f64| {
@@ -234,45 +309,45 @@ impl Pipeline {
             *slot = (now - clock).as_secs_f64();
             clock = now;
         };
+        let show = trace.wants_images();
         let pre = preprocess(bgr)?;
         lap(&mut t.preprocess);
         let (w, h) = (pre.width, pre.height);
         let fp = p.for_frame(w, h);
         let camera = Camera::from_hfov(w, h, p.camera.hfov_deg, p.camera.tilt_deg);
+        if show {
+            trace.image(trace_images::ANALYSED, bgr)?;
+        }
 
-        // Burned-in overlay text is masked for the lines too: thin strokes
-        // of small text can slip through the thesis mask's blob filters,
-        // and a line of text is a long horizontal edge.
-        let label_mask = overlay_mask(&pre, p, &fp)?;
+        let overlay = overlay_mask(&pre, &p.overlay, &fp.overlay, p.departures)?;
         let mut line_mask = Mat::default();
         opencv::core::bitwise_and_def(
-            &interference_mask(&pre, p, &fp)?,
-            &label_mask,
+            &interference_mask(&pre, &p.mask, &fp.mask, p.departures)?,
+            &overlay,
             &mut line_mask,
         )?;
         lap(&mut t.line_mask);
-        let edges = edge_map(&pre, &line_mask, p, &fp)?;
+        let edges = edge_map(&pre, &line_mask, &p.edges, &fp.edges, p.departures)?;
         lap(&mut t.edges);
-        let hough = hough_lines(&edges.edges, p, &fp)?;
+        if show {
+            trace.image(trace_images::OVERLAY_MASK, &overlay)?;
+            trace.image(trace_images::LINE_MASK, &line_mask)?;
+            trace.image(trace_images::EDGES, &edges.edges)?;
+        }
+        let hough = hough_lines(&edges.edges, &p.lines, &fp.lines)?;
         lap(&mut t.hough);
         let merged = merge_duplicates(
             &hough,
             MergeTolerance {
-                theta_rad: p.merge_theta_rad,
-                rho_px: fp.merge_rho,
+                theta_rad: p.lines.merge_theta_rad,
+                rho_px: fp.lines.merge_rho,
             },
         );
-
-        let edge_points = if p.refine_lines {
+        let refined = on(Departure::RefineLines);
+        let edge_points = if refined {
             edges.points()?
         } else {
             Vec::new()
-        };
-        let refine_cfg = RefineConfig {
-            tolerance_px: fp.refine_tolerance,
-            max_gap_px: fp.refine_gap,
-            min_support: (fp.hough_votes as usize / 2).max(10),
-            max_turn_rad: 2f64.to_radians(),
         };
         let observed = |pt: Point| {
             let (x, y) = (pt.x.round(), pt.y.round());
@@ -282,158 +357,54 @@ impl Pipeline {
                 && y < h as f64
                 && line_mask
                     .at_2d::<u8>(y as i32, x as i32)
-                    .map_or(false, |v| *v > 0)
+                    .is_ok_and(|v| *v > 0)
         };
-        let lines: Vec<ClassifiedLine> = merged
-            .iter()
-            .filter_map(|m| {
-                let segment = if p.refine_lines {
-                    // Refine from the mean (the thesis's line), and from the
-                    // strongest member when the mean lies between edges;
-                    // a near-horizontal group (a reference candidate, whose
-                    // extent is the lateral target) keeps the longer of the
-                    // two runs: it can hold both edges of a beam and a
-                    // broken line between them, where the mean finds a
-                    // short run of that line and the member its whole edge.
-                    let horizontal = classify(&m.line).map_or(false, |c| c.is_horizontal());
-                    let s = refine(
-                        &m.line,
-                        &edge_points,
-                        &refine_cfg,
-                        w as f64,
-                        h as f64,
-                        &observed,
-                    );
-                    if m.members > 1 && (s.support == 0 || horizontal) {
-                        let t = refine(
-                            &m.seed,
-                            &edge_points,
-                            &refine_cfg,
-                            w as f64,
-                            h as f64,
-                            &observed,
-                        );
-                        if t.support > s.support {
-                            t
-                        } else {
-                            s
-                        }
-                    } else {
-                        s
-                    }
-                } else {
-                    let (a, b) = m.line.clip(w as f64, h as f64)?;
-                    Segment {
-                        line: m.line,
-                        start: a,
-                        end: b,
-                        support: 0,
-                    }
-                };
-                // A Hough peak without a run of edge pixels along it is
-                // votes gathered across texture and snow, not an edge: with
-                // refinement on, it is dropped (drawn, it would span the
-                // frame; kept, it pulls the vanishing point and corners).
-                if p.refine_lines && segment.support == 0 {
-                    return None;
-                }
-                let class = classify(&segment.line)?;
-                Some(ClassifiedLine {
-                    segment,
-                    class,
-                    votes: m.votes,
-                })
-            })
-            .collect();
-
+        let evidence = EdgeEvidence {
+            points: &edge_points,
+            config: RefineConfig {
+                tolerance_px: fp.lines.refine_tolerance,
+                max_gap_px: fp.lines.refine_gap,
+                min_support: (fp.lines.hough_votes as usize / 2).max(MIN_REFINE_SUPPORT),
+                max_turn_rad: MAX_REFINE_TURN_DEG.to_radians(),
+            },
+            size: (w as f64, h as f64),
+            observed: &observed,
+        };
+        let evidence = refined.then_some(&evidence);
+        let lines = classify_merged(&merged, evidence, (w as f64, h as f64));
         lap(&mut t.merge_refine_classify);
+
         let labels = match labels {
             Some(given) => given,
-            None => detect_labels(&pre, &label_mask, p, &fp)?,
+            None => detect_labels(&pre, &overlay, self.label_config(&fp))?,
         };
         lap(&mut t.labels);
-        // Departure: a reference edge bounds the top surface, so it is a
-        // step in brightness; a thin line with the same surface on both
-        // sides (a cable or pipe on the seabed, a crack, a seam) is not.
-        // Nor is a line that lies within a label plate (its text, its
-        // rim): the thesis's mask meant to erase plates, but a plate
-        // whose colour falls short of the mask's threshold stays.
-        let k = fp.scale;
-        let surface_edges: Vec<ClassifiedLine> = lines
-            .iter()
-            .filter(|l| {
-                if !l.class.is_horizontal() {
-                    return true;
-                }
-                let ridge = p.reject_ridges
-                    && edge_profile(&pre.gray, &l.segment, 1.5 * k, 6.0 * k, 15.0 * k)
-                        .map_or(false, |pr| !pr.is_surface_edge());
-                let on_label =
-                    !p.thesis_method && labels.iter().any(|b| within_box(&l.segment, b, 3.0 * k));
-                !ridge && !on_label
-            })
-            .copied()
-            .collect();
-        let min_length = p.refine_lines.then_some(p.reference_min_length * w as f64);
-        let candidates: Vec<ClassifiedLine> = reference_candidates(&surface_edges, min_length)
+
+        let surface = surface_edges(
+            &lines,
+            &pre.gray,
+            &labels,
+            SurfaceRules {
+                ridges: on(Departure::Ridges),
+                label_lines: on(Departure::LabelLines),
+                scale: fp.scale,
+            },
+        );
+        let min_length = refined.then_some(p.guidance.reference_min_length * w as f64);
+        let candidates: Vec<ClassifiedLine> = reference_candidates(&surface, min_length)
             .into_iter()
             .copied()
             .collect();
-        let rotation = reference_line(&surface_edges, min_length, &camera, 3.0)
-            .map(|r| estimate_rotation(r, &camera, p.yaw_tolerance_deg));
-        let maneuver = rotation.as_ref().map(|r| maneuver(r, p.maneuver_sway_m));
-        let anchored = |s: &Segment| AnchoredLine {
-            line: s.line,
-            anchor: s.midpoint(),
-            weight: s.length().max(1.0),
-        };
-        let verticals: Vec<AnchoredLine> = lines
-            .iter()
-            .filter(|l| l.class.is_vertical())
-            .map(|l| anchored(&l.segment))
-            .collect();
-        let vanishing_point = if p.thesis_method {
-            least_squares_intersection(verticals.iter().map(|v| &v.line))
-        } else {
-            vertical_vanishing_point(&verticals, &camera).map(|vp| {
-                if !p.refine_lines {
-                    return vp;
-                }
-                // Departure: the point is refined on every near-vertical
-                // Hough line, each fitted to its own edge, not only the
-                // merged groups: merging (within 40 px and 0.25 rad) keeps
-                // one line of each bundle of converging verticals, and the
-                // bundles fix the point. The merged lines still choose the
-                // family (unmerged, the receding top edges outnumber the
-                // verticals in a view down onto the module).
-                let is_vertical = |l: &Line| classify(l).map_or(false, |c| c.is_vertical());
-                let refined: Vec<Segment> = hough
-                    .iter()
-                    .filter(|v| is_vertical(&v.line))
-                    .take(VP_REFINE_LINES)
-                    .map(|v| {
-                        refine(
-                            &v.line,
-                            &edge_points,
-                            &refine_cfg,
-                            w as f64,
-                            h as f64,
-                            &observed,
-                        )
-                    })
-                    .filter(|s| s.support > 0 && is_vertical(&s.line))
-                    .collect();
-                let all: Vec<AnchoredLine> = distinct(refined, 0.5f64.to_radians(), 2.0)
-                    .iter()
-                    .map(anchored)
-                    .collect();
-                refine_vertical_vanishing_point(vp, &all, &camera)
-            })
-        };
+        let rotation = reference_line(&surface, min_length, &camera, REFERENCE_FAMILY_DEG)
+            .map(|r| estimate_rotation(r, &camera, p.guidance.yaw_tolerance_deg));
+        let maneuver = rotation
+            .as_ref()
+            .map(|r| maneuver(r, p.guidance.maneuver_sway_m));
+        let robust = on(Departure::RobustVanishingPoint);
+        let vanishing_point = vanishing_point(&lines, &hough, evidence, &camera, robust);
         let translation = rotation
             .as_ref()
-            .map(|r| translation_of(p, r, &lines, &camera, (w, h), fp.border));
-
+            .map(|r| self.translation_of(r, &lines, &camera, &fp));
         lap(&mut t.guidance);
         let suggestion = suggest(rotation.as_ref(), translation.as_ref());
 
@@ -454,25 +425,41 @@ impl Pipeline {
             timings: t,
         })
     }
-}
 
-impl Pipeline {
+    /// The lateral target of `rotation`'s reference edge (SPEC section 4).
+    fn translation_of(
+        &self,
+        rotation: &Rotation,
+        lines: &[ClassifiedLine],
+        camera: &Camera,
+        fp: &FrameSizes,
+    ) -> Translation {
+        let p = &self.params;
+        let frame = TargetFrame {
+            width: fp.width,
+            height: fp.height,
+            border: fp.mask.border,
+            refined: p.departures.on(Departure::RefineLines),
+        };
+        lateral_target(
+            rotation,
+            lines,
+            camera,
+            &frame,
+            p.guidance.offset_tolerance,
+            p.camera.camera_height_m,
+        )
+    }
+
     /// Redoes the guidance of `a` (rotation, manoeuvre, lateral target,
     /// suggestion) with `reference` as the reference edge: the temporal
     /// filter's choice among the frame's own candidates.
     pub fn guide_with_reference(&self, a: &mut FrameAnalysis, reference: ClassifiedLine) {
-        let p = &self.params;
-        let rotation = estimate_rotation(reference, &a.camera, p.yaw_tolerance_deg);
-        let fp = p.for_frame(a.width, a.height);
-        a.maneuver = Some(maneuver(&rotation, p.maneuver_sway_m));
-        let translation = translation_of(
-            p,
-            &rotation,
-            &a.lines,
-            &a.camera,
-            (a.width, a.height),
-            fp.border,
-        );
+        let g = &self.params.guidance;
+        let rotation = estimate_rotation(reference, &a.camera, g.yaw_tolerance_deg);
+        let fp = self.params.for_frame(a.width, a.height);
+        a.maneuver = Some(maneuver(&rotation, g.maneuver_sway_m));
+        let translation = self.translation_of(&rotation, &a.lines, &a.camera, &fp);
         a.suggestion = suggest(Some(&rotation), Some(&translation));
         a.translation = Some(translation);
         a.rotation = Some(rotation);
@@ -480,86 +467,14 @@ impl Pipeline {
     }
 }
 
-/// The lateral target of the reference edge (SPEC section 4), with its
-/// clipped ends extended to corners where structure lines show them.
-fn translation_of(
-    p: &Params,
-    rotation: &Rotation,
-    lines: &[ClassifiedLine],
-    camera: &Camera,
-    (w, h): (u32, u32),
-    border: i32,
-) -> Translation {
-    let (tolerance, height_m) = (p.offset_tolerance, p.camera.camera_height_m);
-    if !p.refine_lines {
-        // Unrefined Hough lines span the frame: no extent to reason about.
-        return estimate_translation(&rotation.reference.segment, camera, tolerance, height_m);
-    }
-    let segments_of = |horizontal: bool| -> Vec<Segment> {
-        lines
-            .iter()
-            .filter(|l| l.class.is_horizontal() == horizontal)
-            .map(|l| l.segment)
-            .collect()
-    };
-    let vertical_runs = segments_of(false);
-    // An edge run stops a little short of the masked border (the blur's
-    // reach, the run's gap rule): an end this close to the border is where
-    // the edge leaves the frame, not a corner.
-    let margin = border as f64 + (0.02 * w as f64).max(3.0);
-    let frame = (w as f64, h as f64);
-    let visible = beam_extent(
-        &rotation.reference.segment,
-        &segments_of(true),
-        BEAM_GAP * h as f64,
-        COLLINEAR_RUN * h as f64,
-    );
-    let edge = extend_to_corners(&visible, &vertical_runs, frame.0, frame.1, margin);
-    let corners = cornered_ends(&visible, &vertical_runs, frame);
-    let (edge, reached) = extend_faded_ends(
-        &edge,
-        &vertical_runs,
-        frame,
-        margin,
-        CORNER_REACH * frame.1,
-        corners,
-    );
-    let corners = (corners.0 || reached.0, corners.1 || reached.1);
-    let side = open_end_side(&visible, &edge, frame, margin, corners);
-    estimate_translation(&edge, camera, tolerance, height_m)
-        .towards_open_end(side, &edge.line, camera, tolerance, height_m)
-}
-
-/// The vanishing point is refined on at most this many near-vertical
-/// Hough lines, the strongest (Hough orders them by votes): the weak ones
-/// add noise within the agreement tolerance and cost a refinement each.
-/// York Urban median error with all of them 1.88 deg, the strongest 128
-/// 1.88, 64 1.59, 32 1.46 (75th percentile 3.75, 3.75, 3.67, 3.90); the
-/// rendered sets' vertical points unchanged by any of these.
-const VP_REFINE_LINES: usize = 64;
-
-/// Farthest an end of another run may lie from the reference's line, as
-/// a fraction of the frame height, for the run to be the same edge (4 px
-/// at 480 rows). 2 px at 480 rows joined none of the runs that H.264 at
-/// CRF 40 splits (sway on sets 4242/6464 so compressed 69.6%); 4 and 6:
-/// 78.6%, every figure of the clean sets and the closed loop unchanged.
-const COLLINEAR_RUN: f64 = 0.008;
-
-/// The widest gap between a beam's two edges, as a fraction of the frame
-/// height (a 0.2 m beam at 1.5 m range and 60 deg field of view, 720 rows:
-/// about 40 px).
-const BEAM_GAP: f64 = 0.06;
-
-/// Both ends of `segment` inside `b` grown by `margin` px.
-fn within_box(segment: &Segment, b: &LabelBox, margin: f64) -> bool {
-    let inside = |q: Point| {
-        q.x >= b.x as f64 - margin
-            && q.x <= (b.x + b.w) as f64 + margin
-            && q.y >= b.y as f64 - margin
-            && q.y <= (b.y + b.h) as f64 + margin
-    };
-    inside(segment.start) && inside(segment.end)
-}
+/// Refinement keeps Hough's line when fewer edge pixels than this (or half
+/// the Hough threshold) support it: too few to fit.
+const MIN_REFINE_SUPPORT: usize = 10;
+/// A fit that turns a line by more than this is another edge's, degrees.
+const MAX_REFINE_TURN_DEG: f64 = 2.0;
+/// Candidates within this many degrees of psi of the most level one are
+/// the same side of the module; the longest of them is the reference.
+const REFERENCE_FAMILY_DEG: f64 = 3.0;
 
 /// `full` scaled to `target` rows, keeping the aspect ratio; unchanged
 /// when `target` is 0 or the frame is at most a quarter taller (960x540
@@ -610,6 +525,7 @@ fn resize_area(bgr: &Mat, size: (u32, u32)) -> Result<Mat> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stages::rotation::within_box;
     use opencv::core::{Point as CvPoint, Rect, Scalar};
 
     #[test]

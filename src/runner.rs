@@ -6,7 +6,7 @@
 //! the video's length, and no full-frame buffer is allocated per frame
 //! once the pool has warmed up.
 
-use crate::pipeline::{FrameAnalysis, Pipeline};
+use crate::pipeline::{FrameAnalysis, Pipeline, StageImageDir};
 use crate::video::{FramePos, VideoSource};
 use anyhow::Result;
 use crossbeam_channel::{bounded, unbounded, Receiver, Sender};
@@ -25,6 +25,9 @@ pub struct RunOptions {
     pub end_ms: Option<f64>,
     /// Analyse at most this many frames.
     pub max_frames: Option<u64>,
+    /// Write each analysed frame's intermediate images here (see
+    /// [`crate::pipeline::StageImageDir`]).
+    pub debug_stages: Option<std::path::PathBuf>,
 }
 
 impl Default for RunOptions {
@@ -35,6 +38,7 @@ impl Default for RunOptions {
             start_ms: None,
             end_ms: None,
             max_frames: None,
+            debug_stages: None,
         }
     }
 }
@@ -131,7 +135,7 @@ pub fn run_frames(
                 for job in job_rx.iter() {
                     let analysis = match job.error {
                         Some(e) => Err(e),
-                        None => analyze_guarded(pipeline, &job.frame),
+                        None => analyze_guarded(pipeline, &job.frame, job.pos.index, opts),
                     };
                     let result = FrameResult {
                         pos: job.pos,
@@ -208,7 +212,11 @@ pub fn analyse_video(
             .as_ref()
             .map_err(|e| anyhow::anyhow!("{}: frame {}: {e}", path.display(), r.pos.index))?
             .clone();
-        if pipeline.params().track_reference {
+        if pipeline
+            .params()
+            .departures
+            .on(crate::params::Departure::TrackReference)
+        {
             tracker.apply(pipeline, r.pos.pts_ms, &mut a);
         }
         out.push(crate::report::GuidanceLine::new(
@@ -222,8 +230,17 @@ pub fn analyse_video(
 }
 
 /// A panic in a stage is a bug, but it must cost one frame, not the run.
-fn analyze_guarded(pipeline: &Pipeline, frame: &Mat) -> std::result::Result<FrameAnalysis, String> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pipeline.analyze(frame))) {
+fn analyze_guarded(
+    pipeline: &Pipeline,
+    frame: &Mat,
+    index: u64,
+    opts: &RunOptions,
+) -> std::result::Result<FrameAnalysis, String> {
+    let analyse = || match &opts.debug_stages {
+        Some(dir) => pipeline.analyze_traced(frame, &mut StageImageDir::new(dir, index)),
+        None => pipeline.analyze(frame),
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(analyse)) {
         Ok(Ok(a)) => Ok(a),
         Ok(Err(e)) => Err(format!("{e:#}")),
         Err(_) => Err("internal error: the analysis panicked".into()),

@@ -20,10 +20,8 @@ fn analyse_at(height: u32, psi: f64, lateral: f64, analysis_height: u32) -> Fram
         ..SceneSpec::default()
     };
     let (img, _) = render(&spec).unwrap();
-    let params = Params {
-        analysis_height,
-        ..Params::default()
-    };
+    let mut params = Params::default();
+    params.frame.analysis_height = analysis_height;
     Pipeline::new(params).analyze(&img).unwrap()
 }
 
@@ -149,15 +147,15 @@ fn same_scene_same_answer_at_720p_and_1080p() {
 #[test]
 fn unscaled_sizes_are_available_for_thesis_comparison() {
     let mut p = Params::default();
-    p.scale_with_frame = false;
+    p.frame.no_scale = true;
     let fp = p.for_frame(1920, 1080);
     assert_eq!(
         (
-            fp.blur,
-            fp.label_blur,
-            fp.mask_dilate,
-            fp.border,
-            fp.hough_votes
+            fp.edges.blur,
+            fp.labels.blur,
+            fp.mask.dilate,
+            fp.mask.border,
+            fp.lines.hough_votes
         ),
         (15, 47, 80, 10, 60)
     );

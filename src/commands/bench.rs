@@ -94,8 +94,8 @@ fn decode_only(args: &BenchArgs) -> Result<Pass> {
 fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Result<Pass> {
     let mut source = VideoSource::open(&args.video)?;
     let heights = (
-        params.analysis_height,
-        params.label_height.unwrap_or(params.analysis_height),
+        params.frame.analysis_height,
+        params.label_height(),
     );
     let pipeline = Pipeline::new(params);
     configure_opencv_threads(threads)?;
@@ -143,8 +143,8 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
     passes.push(analyse(args, "guide", params.clone(), threads)?);
     if args.baseline {
         let mut full = params.clone();
-        full.analysis_height = 0;
-        full.label_height = Some(0);
+        full.frame.analysis_height = 0;
+        full.frame.label_height = Some(0);
         passes.push(analyse(args, "full-resolution, 1 thread", full, 1)?);
     }
     // Decode once more at the end: the machine's speed may drift.

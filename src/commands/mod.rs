@@ -7,7 +7,7 @@ pub mod eval;
 pub mod sim;
 pub mod synth;
 
-use crate::cli::{FrameArgs, GuideArgs};
+use crate::cli::{FrameArgs, GuideArgs, ParamsArgs};
 use anyhow::{Context, Result};
 use opencv::imgcodecs;
 use opencv::prelude::*;
@@ -16,7 +16,7 @@ use rovvision::capture::{self, capture_stderr};
 use rovvision::error::{check_input_file, exit, input_error, usage_error};
 use rovvision::interrupt;
 use rovvision::output::{self, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
-use rovvision::params::Params;
+use rovvision::params::{Departure, Params};
 use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
 use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions};
@@ -34,6 +34,23 @@ use std::time::Instant;
 fn validated(params: Params) -> Result<Params> {
     params.validate().map_err(usage_error)?;
     Ok(params)
+}
+
+/// `rovvision departures`: the switches `--without` takes.
+pub fn departures() -> Result<i32> {
+    print_stdout(&rovvision::params::departures::markdown_table())?;
+    Ok(exit::OK)
+}
+
+/// `rovvision params`: every declared analysis parameter.
+pub fn params(args: &ParamsArgs) -> Result<i32> {
+    let text = if args.markdown {
+        rovvision::params::markdown_table()
+    } else {
+        rovvision::params::plain_table()
+    };
+    print_stdout(&text)?;
+    Ok(exit::OK)
 }
 
 /// Writes to stdout; a closed pipe (`| head`) ends quietly, not in a panic.
@@ -232,6 +249,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         start_ms: args.start.map(|s| s * 1000.0),
         end_ms: args.end.map(|s| s * 1000.0),
         max_frames: None,
+        debug_stages: args.debug_stages.clone(),
     };
 
     let mut counts: BTreeMap<&'static str, u64> =
@@ -253,7 +271,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             let pos = result.pos;
             let mut tracked;
             let analysis = match &result.analysis {
-                Ok(a) if params.track_reference => {
+                Ok(a) if params.departures.on(Departure::TrackReference) => {
                     tracked = a.clone();
                     tracker.apply(&pipeline, pos.pts_ms, &mut tracked);
                     &tracked

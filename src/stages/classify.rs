@@ -1,6 +1,8 @@
 //! Six-way line classification (thesis section 2.6.6, SPEC section 2 table).
 
-use crate::geometry::Line;
+use super::merge::MergedLine;
+use super::refine::{refine, RefineConfig, Segment};
+use crate::geometry::{Line, Point};
 use serde::Serialize;
 
 /// Class 1-3: near-horizontal (top-surface edges); 4-6: near-vertical.
@@ -48,6 +50,105 @@ pub fn classify(line: &Line) -> Option<LineClass> {
         return None;
     };
     Some(LineClass(class))
+}
+
+/// A merged, refined, classified line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClassifiedLine {
+    pub segment: Segment,
+    pub class: LineClass,
+    pub votes: f64,
+}
+
+impl ClassifiedLine {
+    pub fn line(&self) -> &Line {
+        &self.segment.line
+    }
+}
+
+/// The edge pixels that merged lines are refined on (departure
+/// `refine-lines`), and where the edge detector could see.
+pub struct EdgeEvidence<'a> {
+    pub points: &'a [Point],
+    pub config: RefineConfig,
+    /// The frame, px.
+    pub size: (f64, f64),
+    /// Whether a pixel was visible to the edge detector (not masked).
+    pub observed: &'a dyn Fn(Point) -> bool,
+}
+
+impl EdgeEvidence<'_> {
+    pub fn refine(&self, line: &Line) -> Segment {
+        refine(
+            line,
+            self.points,
+            &self.config,
+            self.size.0,
+            self.size.1,
+            self.observed,
+        )
+    }
+}
+
+/// The merged lines as classified segments, strongest first. With
+/// `evidence` each is refined on its edge pixels and dropped without an
+/// edge run; without, Hough's line clipped to the frame (the thesis).
+/// Lines whose normal no image line can have are dropped.
+pub fn classify_merged(
+    merged: &[MergedLine],
+    evidence: Option<&EdgeEvidence>,
+    (w, h): (f64, f64),
+) -> Vec<ClassifiedLine> {
+    merged
+        .iter()
+        .filter_map(|m| {
+            let segment = match evidence {
+                Some(e) => {
+                    let s = refined_group(m, e);
+                    // A Hough peak without a run of edge pixels along it
+                    // is votes gathered across texture and snow, not an
+                    // edge: dropped (drawn, it would span the frame; kept,
+                    // it pulls the vanishing point and corners).
+                    if s.support == 0 {
+                        return None;
+                    }
+                    s
+                }
+                None => {
+                    let (a, b) = m.line.clip(w, h)?;
+                    Segment {
+                        line: m.line,
+                        start: a,
+                        end: b,
+                        support: 0,
+                    }
+                }
+            };
+            Some(ClassifiedLine {
+                segment,
+                class: classify(&segment.line)?,
+                votes: m.votes,
+            })
+        })
+        .collect()
+}
+
+/// Refines a group from its mean (the thesis's line), and from its
+/// strongest member when the mean lies between edges; a near-horizontal
+/// group (a reference candidate, whose extent is the lateral target) keeps
+/// the longer of the two runs: it can hold both edges of a beam and a
+/// broken line between them, where the mean finds a short run of that line
+/// and the member its whole edge.
+fn refined_group(m: &MergedLine, e: &EdgeEvidence) -> Segment {
+    let horizontal = classify(&m.line).is_some_and(|c| c.is_horizontal());
+    let s = e.refine(&m.line);
+    if m.members > 1 && (s.support == 0 || horizontal) {
+        let t = e.refine(&m.seed);
+        if t.support > s.support {
+            return t;
+        }
+    }
+    s
 }
 
 #[cfg(test)]

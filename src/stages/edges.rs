@@ -3,8 +3,10 @@
 //! optionally (default) also the Canny edges of the blurred grey image.
 
 use super::preprocess::Preprocessed;
+use crate::imaging::grain::grain;
+use crate::imaging::histogram::{histogram, quantile_of};
 use crate::geometry::Point;
-use crate::params::{FrameParams, Params};
+use crate::params::{Departure, Departures, EdgeParams, EdgeSizes};
 use anyhow::Result;
 use opencv::core::{self, Mat, Size, Vector};
 use opencv::imgproc;
@@ -56,62 +58,30 @@ fn gain_of(hist: &[u64; 256]) -> (f64, f64) {
     (lo, 255.0 / (hi - lo).max(MIN_STRETCH_RANGE))
 }
 
-/// The `q` quantile of the `total` values a histogram counts (bin = value).
-pub fn quantile_of(hist: &[u64], total: u64, q: f64) -> f64 {
-    let target = (q * total as f64) as u64;
-    let mut acc = 0;
-    for (i, n) in hist.iter().enumerate() {
-        acc += n;
-        if acc > target {
-            return i as f64;
-        }
-    }
-    hist.len().saturating_sub(1) as f64
-}
-
-/// The 256-bin histogram of an 8-bit one-channel image.
-pub fn histogram(grey: &Mat) -> Result<[u64; 256]> {
-    // Four interleaved counts: one table serialises on repeated values.
-    let mut counts = [[0u32; 256]; 4];
-    for y in 0..grey.rows() {
-        let row = grey.at_row::<u8>(y)?;
-        let mut quads = row.chunks_exact(4);
-        for q in &mut quads {
-            counts[0][q[0] as usize] += 1;
-            counts[1][q[1] as usize] += 1;
-            counts[2][q[2] as usize] += 1;
-            counts[3][q[3] as usize] += 1;
-        }
-        for v in quads.remainder() {
-            counts[0][*v as usize] += 1;
-        }
-    }
-    let mut hist = [0u64; 256];
-    for (i, h) in hist.iter_mut().enumerate() {
-        *h = counts.iter().map(|c| c[i] as u64).sum();
-    }
-    Ok(hist)
-}
-
 pub fn edge_map(
     pre: &Preprocessed,
     keep_mask: &Mat,
-    params: &Params,
-    fp: &FrameParams,
+    params: &EdgeParams,
+    sizes: &EdgeSizes,
+    departures: Departures,
 ) -> Result<EdgeMap> {
+    let grain_rules = GrainRules {
+        blur: departures.on(Departure::GrainBlur),
+        thresholds: departures.on(Departure::CannyOverGrain),
+    };
     let mut vs = Mat::default();
     core::subtract_def(&pre.v, &pre.s, &mut vs)?;
-    let blur = if params.thesis_method {
-        fp.blur
+    let blur = if grain_rules.blur {
+        blur_for_grain(sizes.blur, pre.gray_grain()?)
     } else {
-        blur_for_grain(fp.blur, pre.gray_grain()?)
+        sizes.blur
     };
     let mut blurred = Mat::default();
     imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(blur, blur), 0.0)?;
     let mut canny = Mat::default();
-    let (low, high) = above_grain(&vs, blur, (params.canny_low, params.canny_high), params)?;
+    let (low, high) = above_grain(&vs, blur, (params.canny_low, params.canny_high), grain_rules)?;
     imgproc::canny_def(&blurred, &mut canny, low, high)?;
-    if params.grey_edges {
+    if departures.on(Departure::GreyEdges) {
         // Departure: V - S only shows grey structure against saturated water;
         // under a strong colour cast the module is saturated too and only
         // its brightness steps remain.
@@ -119,26 +89,42 @@ pub fn edge_map(
         let mut grey = Mat::default();
         imgproc::gaussian_blur_def(&stretched, &mut grey, Size::new(blur, blur), 0.0)?;
         let mut grey_edges = Mat::default();
-        // Grey holds texture that V - S suppresses: less eager hysteresis
-        // than the thesis's (3, 40), which was tuned for V - S.
         let (low, high) = above_grain(
             &stretched,
             blur,
-            (params.canny_low.max(8.0), params.canny_high.max(35.0)),
-            params,
+            (
+                params.canny_low.max(GREY_CANNY_LOW),
+                params.canny_high.max(GREY_CANNY_HIGH),
+            ),
+            grain_rules,
         )?;
         imgproc::canny_def(&grey, &mut grey_edges, low, high)?;
         let mut both = Mat::default();
         core::bitwise_or_def(&canny, &grey_edges, &mut both)?;
         canny = both;
     }
-    if fp.edge_min_extent > 1 {
-        canny = drop_short_chains(&canny, fp.edge_min_extent)?;
+    if sizes.min_extent > 1 {
+        canny = drop_short_chains(&canny, sizes.min_extent)?;
     }
     let mut edges = Mat::default();
     core::bitwise_and_def(&canny, keep_mask, &mut edges)?;
     Ok(EdgeMap { edges })
 }
+
+/// The grain departures in force for one frame.
+#[derive(Clone, Copy, Debug)]
+struct GrainRules {
+    /// `grain-blur`: the blur widens in heavy grain.
+    blur: bool,
+    /// `canny-over-grain`: Canny's thresholds stay above the grain.
+    thresholds: bool,
+}
+
+/// Canny's least thresholds on the stretched grey image: grey holds
+/// texture that V - S suppresses, so its hysteresis is less eager than
+/// the thesis's (3, 40), which was tuned for V - S.
+const GREY_CANNY_LOW: f64 = 8.0;
+const GREY_CANNY_HIGH: f64 = 35.0;
 
 /// Departure 50: the edge blur's kernel (px, odd) for a frame whose grey
 /// image has `grain` (see [`grain`]). The grain's gradient after a blur
@@ -181,9 +167,9 @@ fn above_grain(
     image: &Mat,
     blur: i32,
     (low, high): (f64, f64),
-    params: &Params,
+    rules: GrainRules,
 ) -> Result<(f64, f64)> {
-    if params.thesis_method {
+    if !rules.thresholds {
         return Ok((low, high));
     }
     // OpenCV's sigma for a kernel size; the gradient of blurred white
@@ -210,50 +196,6 @@ pub const GRAIN_LOW: f64 = 1.0;
 /// TRANSDEC photographs: grain 0-12 on the contrast-stretched grey image,
 /// which leaves the thresholds as they were; 14 levels of added grain: 80.
 pub const GRAIN_HIGH: f64 = 4.0;
-
-/// The grain of an 8-bit image: the median absolute response of the 3x3
-/// kernel [1 -2 1; -2 4 -2; 1 -2 1] (Immerkaer's noise estimate, with a
-/// median so that edges and texture, which cover less than half of a
-/// frame, do not count) on every 2nd row and column. Zero on flat and
-/// linear ramps; 4 times the standard deviation of white noise.
-pub fn grain(img: &Mat) -> Result<f64> {
-    let (w, h) = (img.cols() as usize, img.rows() as usize);
-    if w < 3 || h < 3 {
-        return Ok(0.0);
-    }
-    // The kernel is the outer product of [1 -2 1] with itself: one
-    // vectorisable pass of [1 -2 1] along each row, then [1 -2 1] down the
-    // three rows' results. Two tables: runs of equal responses (0 on flat
-    // water) would serialise on one counter.
-    let across = |y: usize, out: &mut [i16]| -> Result<()> {
-        let r = &img.at_row::<u8>(y as i32)?[..w];
-        let (l, m, rr) = (&r[..w - 2], &r[1..w - 1], &r[2..]);
-        for i in 0..w - 2 {
-            out[i] = l[i] as i16 - 2 * m[i] as i16 + rr[i] as i16;
-        }
-        Ok(())
-    };
-    let mut hist = [[0u32; 4081]; 2];
-    let (mut above, mut middle, mut below) =
-        (vec![0i16; w - 2], vec![0i16; w - 2], vec![0i16; w - 2]);
-    across(0, &mut above)?;
-    let mut n = 0u64;
-    for y in (1..h - 1).step_by(2) {
-        across(y, &mut middle)?;
-        across(y + 1, &mut below)?;
-        // Columns 1, 3, 5, ... of the image: entries 0, 2, 4, ... here.
-        let response = |i: usize| {
-            (above[i] as i32 - 2 * middle[i] as i32 + below[i] as i32).unsigned_abs() as usize
-        };
-        for (k, i) in (0..w - 2).step_by(2).enumerate() {
-            hist[k & 1][response(i)] += 1;
-            n += 1;
-        }
-        std::mem::swap(&mut above, &mut below);
-    }
-    let merged: [u64; 4081] = std::array::from_fn(|i| hist[0][i] as u64 + hist[1][i] as u64);
-    Ok(quantile_of(&merged, n, 0.5))
-}
 
 /// Keeps the 8-connected edge chains whose bounding box spans at least
 /// `min_extent` px in x or in y, or is at least twice as long as wide. Departure from the thesis: a drifting
@@ -325,6 +267,7 @@ impl EdgeMap {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::Params;
     use crate::stages::preprocess::preprocess;
     use opencv::core::{Rect, Scalar};
 
@@ -388,7 +331,7 @@ mod tests {
         let fp = params.for_frame(640, 360);
         let keep =
             Mat::new_rows_cols_with_default(360, 640, core::CV_8UC1, Scalar::all(255.0)).unwrap();
-        let em = edge_map(&pre, &keep, &params, &fp).unwrap();
+        let em = edge_map(&pre, &keep, &params.edges, &fp.edges, params.departures).unwrap();
         let pts = em.points().unwrap();
         assert!(pts.len() > 300, "{} edge pixels", pts.len());
         // Edges hug the top side (y = 150) or the vertical sides (x = 200, 500).
@@ -399,7 +342,7 @@ mod tests {
         }
         let masked =
             Mat::new_rows_cols_with_default(360, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
-        assert!(edge_map(&pre, &masked, &params, &fp)
+        assert!(edge_map(&pre, &masked, &params.edges, &fp.edges, params.departures)
             .unwrap()
             .points()
             .unwrap()
@@ -437,32 +380,35 @@ mod tests {
         // +-25 uniform: standard deviation 14.7, grain about 4 times that.
         let noisy = grain(&grain_image(200, 100, 128.0, 25, 3)).unwrap();
         assert!((50.0..=70.0).contains(&noisy), "{noisy}");
-        let params = Params::default();
+        let params = GrainRules {
+            blur: true,
+            thresholds: true,
+        };
         assert_eq!(
-            above_grain(&ramp, 11, (8.0, 35.0), &params).unwrap(),
+            above_grain(&ramp, 11, (8.0, 35.0), params).unwrap(),
             (8.0, 35.0)
         );
         let (low, high) = above_grain(
             &grain_image(200, 100, 128.0, 25, 3),
             11,
             (8.0, 35.0),
-            &params,
+            params,
         )
         .unwrap();
         assert!(
             low > 8.0 && high > 35.0 && (high - 4.0 * low).abs() < 1e-9,
             "{low} {high}"
         );
-        let thesis = Params {
-            thesis_method: true,
-            ..Params::default()
+        let thesis = GrainRules {
+            blur: false,
+            thresholds: false,
         };
         assert_eq!(
             above_grain(
                 &grain_image(200, 100, 128.0, 25, 3),
                 11,
                 (8.0, 35.0),
-                &thesis
+                thesis
             )
             .unwrap(),
             (8.0, 35.0)
@@ -506,7 +452,7 @@ mod tests {
         let fp = params.for_frame(w as u32, h as u32);
         let keep =
             Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(255.0)).unwrap();
-        let pts = edge_map(&pre, &keep, &params, &fp)
+        let pts = edge_map(&pre, &keep, &params.edges, &fp.edges, params.departures)
             .unwrap()
             .points()
             .unwrap();

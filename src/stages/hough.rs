@@ -1,14 +1,20 @@
 //! Standard Hough lines (thesis: 1 px, 1 degree, 60 votes), normalised.
 
-use super::merge::VotedLine;
 use crate::geometry::Line;
-use crate::params::{FrameParams, Params};
+use crate::params::{LineParams, LineSizes};
 use anyhow::Result;
 use opencv::core::{Mat, Vec3f, Vector};
 use opencv::imgproc;
 
+/// A Hough line with its accumulator votes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VotedLine {
+    pub line: Line,
+    pub votes: f64,
+}
+
 /// Lines strongest first, at most `params.hough_max_lines`.
-pub fn hough_lines(edges: &Mat, params: &Params, fp: &FrameParams) -> Result<Vec<VotedLine>> {
+pub fn hough_lines(edges: &Mat, params: &LineParams, sizes: &LineSizes) -> Result<Vec<VotedLine>> {
     // A 3-channel output makes OpenCV return each line's votes too.
     let mut raw: Vector<Vec3f> = Vector::new();
     imgproc::hough_lines_def(
@@ -16,7 +22,7 @@ pub fn hough_lines(edges: &Mat, params: &Params, fp: &FrameParams) -> Result<Vec
         &mut raw,
         params.hough_rho_px,
         params.hough_theta_deg.to_radians(),
-        fp.hough_votes,
+        sizes.hough_votes,
     )?;
     let mut lines: Vec<VotedLine> = raw
         .iter()
@@ -54,9 +60,9 @@ mod tests {
             0,
         )
         .unwrap();
-        let params = Params::default();
-        let fp = params.for_frame(640, 360);
-        let lines = hough_lines(&img, &params, &fp).unwrap();
+        let params = crate::params::Params::default();
+        let fp = params.for_frame(640, 360).lines;
+        let lines = hough_lines(&img, &params.lines, &fp).unwrap();
         assert!(!lines.is_empty());
         let best = lines[0];
         assert!(best.line.rho >= 0.0);
@@ -68,7 +74,7 @@ mod tests {
         assert!(best.votes >= fp.hough_votes as f64);
         assert!(hough_lines(
             &Mat::new_rows_cols_with_default(50, 50, core::CV_8UC1, Scalar::all(0.0)).unwrap(),
-            &params,
+            &params.lines,
             &fp
         )
         .unwrap()

@@ -3,135 +3,15 @@
 //! with the frame border, inverted so 255 means "keep". Departures: isolated
 //! pixels and small blobs (marine snow) are dropped before dilating.
 
-use super::filters::{coarse_square, dilate_square, max_pool, upsample_nearest};
 use super::preprocess::Preprocessed;
-use crate::params::{FrameParams, Params};
+use crate::imaging::border::{drop_isolated_pixels, paint_border, paint_border_beyond};
+use crate::imaging::components::components;
+use crate::imaging::filters::{coarse_square, dilate_square, max_pool, upsample_nearest};
+use crate::params::{Departure, Departures, MaskParams, MaskSizes};
 use anyhow::Result;
-use opencv::core::{self, Mat, Rect, Scalar};
+use opencv::core::{self, Mat, Scalar};
 use opencv::imgproc;
 use opencv::prelude::*;
-
-/// Widths of the black bands along the frame's left, top, right and bottom
-/// sides (pillar- and letterboxing, an analog capture's blanking): rows or
-/// columns that are black from end to end, up to [`MAX_BAND`] of the
-/// frame. Departure 46: the band's inner side is a long, exactly straight
-/// step, a "line" on every frame (TRANSDEC's 492x360 frames: 5 black
-/// columns each side, and a vertical line at x = 5 and x = 486 fed the
-/// vanishing point).
-pub fn black_bands(grey: &Mat) -> Result<[i32; 4]> {
-    let (w, h) = (grey.cols(), grey.rows());
-    if w < 8 || h < 8 {
-        return Ok([0; 4]);
-    }
-    let black_row =
-        |y: i32| -> Result<bool> { Ok(grey.at_row::<u8>(y)?.iter().all(|v| *v <= BLACK_LEVEL)) };
-    let black_col = |x: i32| -> Result<bool> {
-        for y in 0..h {
-            if *grey.at_2d::<u8>(y, x)? > BLACK_LEVEL {
-                return Ok(false);
-            }
-        }
-        Ok(true)
-    };
-    let run = |n: i32, black: &dyn Fn(i32) -> Result<bool>| -> Result<i32> {
-        let limit = (n as f64 * MAX_BAND) as i32;
-        let mut k = 0;
-        while k < limit && black(k)? {
-            k += 1;
-        }
-        Ok(k)
-    };
-    Ok([
-        run(w, &black_col)?,
-        run(h, &black_row)?,
-        run(w, &|i| black_col(w - 1 - i))?,
-        run(h, &|i| black_row(h - 1 - i))?,
-    ])
-}
-
-/// A band pixel is at most this grey level: black, with a codec's noise.
-/// Dark water is not this dark from edge to edge (rendered sets: the
-/// darkest 1% of a frame at 8 levels or more).
-pub const BLACK_LEVEL: u8 = 6;
-
-/// Black bands are looked for over at most this fraction of the frame.
-pub const MAX_BAND: f64 = 0.1;
-
-/// [`paint_border`], widened on each side by the black band there
-/// (left, top, right, bottom; see [`black_bands`]).
-pub fn paint_border_beyond(mask: &mut Mat, border: i32, bands: [i32; 4]) -> Result<()> {
-    paint_border(mask, border)?;
-    let (w, h) = (mask.cols(), mask.rows());
-    let [l, t, r, b] = bands.map(|band| if band > 0 { band + border.max(1) } else { 0 });
-    let white = Scalar::all(255.0);
-    for rect in [
-        Rect::new(0, 0, l.min(w), h),
-        Rect::new(0, 0, w, t.min(h)),
-        Rect::new(w - r.min(w), 0, r.min(w), h),
-        Rect::new(0, h - b.min(h), w, b.min(h)),
-    ] {
-        if rect.width > 0 && rect.height > 0 {
-            imgproc::rectangle(mask, rect, white, imgproc::FILLED, imgproc::LINE_8, 0)?;
-        }
-    }
-    Ok(())
-}
-
-/// Paints a `border`-pixel frame of 255 into a single-channel mask.
-pub fn paint_border(mask: &mut Mat, border: i32) -> Result<()> {
-    if border <= 0 {
-        return Ok(());
-    }
-    let (w, h) = (mask.cols(), mask.rows());
-    let b = border.min(w).min(h);
-    let white = Scalar::all(255.0);
-    for r in [
-        Rect::new(0, 0, w, b),
-        Rect::new(0, h - b, w, b),
-        Rect::new(0, 0, b, h),
-        Rect::new(w - b, 0, b, h),
-    ] {
-        imgproc::rectangle(mask, r, white, imgproc::FILLED, imgproc::LINE_8, 0)?;
-    }
-    Ok(())
-}
-
-/// Keeps set pixels with at least two set 8-neighbours. Without this every
-/// noise pixel above the threshold blanks a whole dilation square, cutting
-/// real edges into pieces; a 1-px text stroke still has two neighbours.
-/// Column counts of the three rows, then a 3-wide sum of them: branch-free
-/// loops the compiler vectorises (a tenth of a pixel-by-pixel neighbour
-/// scan's time on a dense mask), and empty rows are skipped.
-pub fn drop_isolated_pixels(binary: &Mat) -> Result<Mat> {
-    let (w, h) = (binary.cols() as usize, binary.rows() as usize);
-    let mut out =
-        Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC1, Scalar::all(0.0))?;
-    if w == 0 || h == 0 {
-        return Ok(out);
-    }
-    let empty = vec![0u8; w];
-    // Set pixels in each column of rows y-1..=y+1, one zero column each side.
-    let mut column = vec![0u8; w + 2];
-    let row = |y: usize| -> Result<&[u8]> { Ok(binary.at_row::<u8>(y as i32)?) };
-    for y in 0..h {
-        let cur = row(y)?;
-        if cur.iter().all(|v| *v == 0) {
-            continue;
-        }
-        let up = if y > 0 { row(y - 1)? } else { &empty[..] };
-        let down = if y + 1 < h { row(y + 1)? } else { &empty[..] };
-        for (((c, u), m), d) in column[1..=w].iter_mut().zip(up).zip(cur).zip(down) {
-            *c = (*u != 0) as u8 + (*m != 0) as u8 + (*d != 0) as u8;
-        }
-        let dst = out.at_row_mut::<u8>(y as i32)?;
-        for (x, (o, m)) in dst.iter_mut().zip(cur).enumerate() {
-            let set = (*m != 0) as u8;
-            let neighbours = column[x] + column[x + 1] + column[x + 2] - set;
-            *o = if set == 1 && neighbours >= 2 { *m } else { 0 };
-        }
-    }
-    Ok(out)
-}
 
 /// Which joined blobs of coloured or white pixels the line mask erases.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,7 +53,7 @@ pub const STRUCTURE_ELONGATION: f64 = 8.0;
 /// Returns the joined (dilated by `join`) mask of the kept blobs.
 pub fn keep_large_blobs(binary: &Mat, join: i32, rule: BlobRule) -> Result<Mat> {
     let joined = dilate_square(binary, join)?;
-    let blobs = super::components::components(&joined, 8, None)?;
+    let blobs = components(&joined, 8, None)?;
     let keep: Vec<bool> = blobs
         .list
         .iter()
@@ -207,21 +87,23 @@ pub fn keep_large_blobs(binary: &Mat, join: i32, rule: BlobRule) -> Result<Mat> 
     Ok(out)
 }
 
-/// The grey image's grain (see [`super::edges::grain`]) from which the
+/// The grey image's grain (see [`crate::imaging::grain::grain`]) from which the
 /// mask's threshold is taken on the 3x3 median of (S - H) + (V - S).
 /// Clean rendered frames measure 0-1, the TRANSDEC pool frames 0-5, the
 /// York Urban photographs 1-13 (texture: 5 of 51 at 8 or more), rendered
 /// clips with `noise=alls=14` 14-15 and with `noise=alls=22` 21-24.
 pub const MASK_GRAIN: f64 = 8.0;
 
-pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
-    let mut yellow = Mat::default();
-    core::subtract_def(&pre.s, &pre.h, &mut yellow)?;
-    let mut white = Mat::default();
-    core::subtract_def(&pre.v, &pre.s, &mut white)?;
-    let mut sum = Mat::default();
-    core::add_def(&yellow, &white, &mut sum)?;
-    if !params.thesis_method && pre.gray_grain()? >= MASK_GRAIN {
+/// The line stages' keep-mask (255 = visible): the thesis's interference
+/// mask, as a list of passes. Each departure pass names its switch.
+pub fn interference_mask(
+    pre: &Preprocessed,
+    params: &MaskParams,
+    sizes: &MaskSizes,
+    departures: Departures,
+) -> Result<Mat> {
+    let mut sum = yellow_plus_white(pre)?;
+    if departures.on(Departure::GrainMaskMedian) && pre.gray_grain()? >= MASK_GRAIN {
         // Departure: in a dim, grainy frame the hue of dark pixels is
         // noise, and wherever it falls near red their saturation alone
         // passes the threshold: one or two percent of all pixels, in
@@ -240,60 +122,88 @@ pub fn interference_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) 
         255.0,
         imgproc::THRESH_BINARY,
     )?;
-    let mut mask = if params.thesis_method {
-        dilate_square(&raw, fp.mask_dilate)?
+    let mut mask = if departures.on(Departure::MaskSpeckFilter) {
+        let structure = departures.on(Departure::BeamsVisible);
+        dilate_large_blobs(&raw, sizes, (pre.width, pre.height), structure)?
     } else {
-        let labels = drop_isolated_pixels(&raw)?;
-        let join = fp.mask_join.min(fp.mask_dilate);
-        // Rectangular dilations add: join + rest - 1 = the thesis's square.
-        let rest = fp.mask_dilate - join + 1;
-        let rule = BlobRule {
-            min_area: fp.mask_min_blob,
-            structure_min_length: if params.unmask_structure {
-                (STRUCTURE_MIN_LENGTH * fp.width as f64).round() as i32
-            } else {
-                i32::MAX
-            },
-            max_area: (MASK_MAX_BLOB * fp.width as f64 * fp.height as f64) as i64,
-        };
-        // On a level half the size when the square is large: the blobs'
-        // joining, labelling and dilation only mark regions, and cost a
-        // quarter there. The result covers the exact mask (and exceeds it
-        // by at most 2 px per side).
-        let f = if fp.mask_dilate >= 24 && raw.rows() >= 8 && raw.cols() >= 8 {
-            2
-        } else {
-            1
-        };
-        if f == 1 {
-            dilate_square(&keep_large_blobs(&labels, join, rule)?, rest)?
-        } else {
-            let pooled = max_pool(&labels, f)?;
-            let coarse_rule = BlobRule {
-                min_area: (rule.min_area + f * f - 1) / (f * f),
-                structure_min_length: rule.structure_min_length.saturating_add(f - 1) / f,
-                max_area: rule.max_area / (f * f) as i64,
-            };
-            let joined = keep_large_blobs(&pooled, coarse_square(join, f), coarse_rule)?;
-            upsample_nearest(
-                &dilate_square(&joined, coarse_square(rest, f))?,
-                raw.size()?,
-            )?
-        }
+        dilate_square(&raw, sizes.dilate)?
     };
-    if params.thesis_method {
-        paint_border(&mut mask, fp.border)?;
+    if departures.on(Departure::BlackBands) {
+        paint_border_beyond(&mut mask, sizes.border, pre.black_bands()?)?;
     } else {
-        paint_border_beyond(&mut mask, fp.border, pre.black_bands()?)?;
+        paint_border(&mut mask, sizes.border)?;
     }
     let mut keep = Mat::default();
     core::bitwise_not_def(&mask, &mut keep)?;
     Ok(keep)
 }
 
+/// The thesis's (S - H) + (V - S): high on yellow plates and white text.
+fn yellow_plus_white(pre: &Preprocessed) -> Result<Mat> {
+    let mut yellow = Mat::default();
+    core::subtract_def(&pre.s, &pre.h, &mut yellow)?;
+    let mut white = Mat::default();
+    core::subtract_def(&pre.v, &pre.s, &mut white)?;
+    let mut sum = Mat::default();
+    core::add_def(&yellow, &white, &mut sum)?;
+    Ok(sum)
+}
+
+/// Departure `mask-speck-filter`: the thresholded pixels without isolated
+/// ones, joined into blobs, the blobs smaller than a word (marine snow)
+/// and over a fifth of the frame dropped, then dilated to the thesis's
+/// square. With `structure` (`beams-visible`) long thin blobs stay
+/// visible too.
+fn dilate_large_blobs(
+    raw: &Mat,
+    sizes: &MaskSizes,
+    (width, height): (u32, u32),
+    structure: bool,
+) -> Result<Mat> {
+    let labels = drop_isolated_pixels(raw)?;
+    let join = sizes.join.min(sizes.dilate);
+    // Rectangular dilations add: join + rest - 1 = the thesis's square.
+    let rest = sizes.dilate - join + 1;
+    let rule = BlobRule {
+        min_area: sizes.min_blob,
+        structure_min_length: if structure {
+            (STRUCTURE_MIN_LENGTH * width as f64).round() as i32
+        } else {
+            i32::MAX
+        },
+        max_area: (MASK_MAX_BLOB * width as f64 * height as f64) as i64,
+    };
+    // On a level half the size when the square is large: the blobs'
+    // joining, labelling and dilation only mark regions, and cost a
+    // quarter there. The result covers the exact mask (and exceeds it
+    // by at most 2 px per side).
+    let f = if sizes.dilate >= 24 && raw.rows() >= 8 && raw.cols() >= 8 {
+        2
+    } else {
+        1
+    };
+    if f == 1 {
+        return dilate_square(&keep_large_blobs(&labels, join, rule)?, rest);
+    }
+    let pooled = max_pool(&labels, f)?;
+    let coarse_rule = BlobRule {
+        min_area: (rule.min_area + f * f - 1) / (f * f),
+        structure_min_length: rule.structure_min_length.saturating_add(f - 1) / f,
+        max_area: rule.max_area / (f * f) as i64,
+    };
+    let joined = keep_large_blobs(&pooled, coarse_square(join, f), coarse_rule)?;
+    upsample_nearest(
+        &dilate_square(&joined, coarse_square(rest, f))?,
+        raw.size()?,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::imaging::border::black_bands;
+    use crate::params::{FrameSizes, Params};
+    use opencv::core::Rect;
     use crate::stages::preprocess::preprocess;
     use opencv::core::{Point, Size};
 
@@ -482,10 +392,14 @@ mod tests {
     }
 
     /// The default line mask of a 640x360 frame, and its pixel sizes.
-    fn default_mask(pre: &Preprocessed) -> (Mat, FrameParams) {
+    fn mask_with(pre: &Preprocessed, p: &Params) -> Mat {
+        let fp = p.for_frame(pre.width, pre.height);
+        interference_mask(pre, &p.mask, &fp.mask, p.departures).unwrap()
+    }
+
+    fn default_mask(pre: &Preprocessed) -> (Mat, FrameSizes) {
         let params = Params::default();
-        let fp = params.for_frame(640, 360);
-        (interference_mask(pre, &params, &fp).unwrap(), fp)
+        (mask_with(pre, &params), params.for_frame(pre.width, pre.height))
     }
 
     #[test]
@@ -510,7 +424,7 @@ mod tests {
         assert_eq!(*keep.at_2d::<u8>(225, 320).unwrap(), 255, "beam kept");
         assert_eq!(*keep.at_2d::<u8>(74, 335).unwrap(), 0, "plate masked");
         let thesis = Params::default().thesis();
-        let keep = interference_mask(&pre, &thesis, &thesis.for_frame(640, 360)).unwrap();
+        let keep = mask_with(&pre, &thesis);
         assert_eq!(
             *keep.at_2d::<u8>(225, 320).unwrap(),
             0,
@@ -527,7 +441,7 @@ mod tests {
         let (keep, fp) = default_mask(&pre);
         let at = |y: i32, x: i32| *keep.at_2d::<u8>(y, x).unwrap();
         assert_eq!(at(100, 100), 0, "white blob masked");
-        assert_eq!(at(100, 100 + fp.mask_dilate / 2), 0, "dilated around it");
+        assert_eq!(at(100, 100 + fp.mask.dilate / 2), 0, "dilated around it");
         assert_eq!(at(300, 500), 255, "water kept");
         assert_eq!(at(2, 300), 0, "border masked");
         assert_eq!(at(300, 637), 0, "border masked");
@@ -583,7 +497,7 @@ mod tests {
         assert_eq!(at(100, 320), 255, "the surface itself visible");
         assert_eq!(at(286, 500), 0, "word masked");
         let thesis = Params::default().thesis();
-        let keep = interference_mask(&pre, &thesis, &thesis.for_frame(640, 360)).unwrap();
+        let keep = mask_with(&pre, &thesis);
         assert_eq!(
             *keep.at_2d::<u8>(150, 320).unwrap(),
             0,

@@ -8,9 +8,12 @@
 //! This stage must not use the line-extraction mask, which erases exactly
 //! those plates; it masks only overlay text and the frame border.
 
-use super::interference::{paint_border, paint_border_beyond};
 use super::preprocess::Preprocessed;
-use crate::params::{FrameParams, Params};
+use crate::imaging::border::drop_isolated_pixels;
+use crate::imaging::components::components;
+use crate::imaging::filters::gaussian_blur_coarse;
+use crate::imaging::histogram::{histogram, quantile_of};
+use crate::params::{Departure, Departures, LabelParams, LabelSizes};
 use anyhow::Result;
 use opencv::core::{self, Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
@@ -49,78 +52,6 @@ impl LabelBox {
     }
 }
 
-/// Thin near-white strokes (overlay text) in a part of the frame.
-fn overlay_strokes(v: &Mat, s: &Mat, params: &Params, fp: &FrameParams) -> Result<Mat> {
-    let mut white = Mat::default();
-    core::subtract_def(v, s, &mut white)?;
-    let mut near_white = Mat::default();
-    imgproc::threshold(
-        &white,
-        &mut near_white,
-        // Anti-aliased strokes of small overlay text fall below the line
-        // mask's 200; in the bands, any near-white stroke is taken as overlay.
-        params.mask_threshold - 60.0,
-        255.0,
-        imgproc::THRESH_BINARY,
-    )?;
-    // Strokes, not areas: a white label plate near the top of the frame is
-    // wide and flat, so its white top-hat is low; text strokes stand out.
-    let stroke = imgproc::get_structuring_element_def(
-        imgproc::MORPH_RECT,
-        Size::new(fp.overlay_stroke, fp.overlay_stroke),
-    )?;
-    let mut tophat = Mat::default();
-    imgproc::morphology_ex_def(v, &mut tophat, imgproc::MORPH_TOPHAT, &stroke)?;
-    let mut thin = Mat::default();
-    imgproc::threshold(&tophat, &mut thin, 40.0, 255.0, imgproc::THRESH_BINARY)?;
-    let mut text = Mat::default();
-    core::bitwise_and_def(&near_white, &thin, &mut text)?;
-    Ok(text)
-}
-
-/// 255 = keep: everything but white overlay text in the top and bottom
-/// bands and the frame border.
-pub fn overlay_mask(pre: &Preprocessed, params: &Params, fp: &FrameParams) -> Result<Mat> {
-    let (w, h) = (pre.width as i32, pre.height as i32);
-    // Real labels may be white too: only the bands where burned-in overlay
-    // text sits are searched for it, and only they are computed (a quarter
-    // of the frame).
-    let band = ((params.overlay_band * h as f64).round() as i32).clamp(0, h);
-    let bands = if band * 2 < h {
-        vec![(0, band), (h - band, h)]
-    } else {
-        vec![(0, h)]
-    };
-    let mut text = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
-    for (y0, y1) in bands {
-        if y1 <= y0 {
-            continue;
-        }
-        // Rows beyond the band give the top-hat its context.
-        let pad = fp.overlay_stroke;
-        let (a, b) = ((y0 - pad).max(0), (y1 + pad).min(h));
-        let roi = Rect::new(0, a, w, b - a);
-        let strokes = overlay_strokes(
-            &Mat::roi(&pre.v, roi)?.try_clone()?,
-            &Mat::roi(&pre.s, roi)?.try_clone()?,
-            params,
-            fp,
-        )?;
-        let inner = Rect::new(0, y0 - a, w, y1 - y0);
-        let mut dst = Mat::roi_mut(&mut text, Rect::new(0, y0, w, y1 - y0))?;
-        Mat::roi(&strokes, inner)?.copy_to(&mut dst)?;
-    }
-    let mut mask = super::filters::dilate_square(&text, fp.overlay_dilate)?;
-    if params.thesis_method {
-        paint_border(&mut mask, fp.border)?;
-    } else {
-        paint_border_beyond(&mut mask, fp.label_border, pre.black_bands()?)?;
-    }
-    let mut keep = Mat::default();
-    core::bitwise_not_def(&mask, &mut keep)?;
-    Ok(keep)
-}
-
 /// Which image the shadow model closes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reading {
@@ -138,10 +69,10 @@ pub enum Reading {
 
 /// The thesis's shadow model: the closing of the grey (or V) image, and
 /// the closing minus V (dark strokes on light plates).
-pub fn shadow_model(pre: &Preprocessed, fp: &FrameParams, reading: Reading) -> Result<(Mat, Mat)> {
+pub fn shadow_model(pre: &Preprocessed, fp: &LabelSizes, reading: Reading) -> Result<(Mat, Mat)> {
     let kernel = imgproc::get_structuring_element_def(
         imgproc::MORPH_RECT,
-        Size::new(fp.label_close, fp.label_close),
+        Size::new(fp.close, fp.close),
     )?;
     let source = match reading {
         Reading::GreyMinusV => &pre.gray,
@@ -154,32 +85,37 @@ pub fn shadow_model(pre: &Preprocessed, fp: &FrameParams, reading: Reading) -> R
     Ok((closed, shadowless))
 }
 
-/// Label boxes: the thesis's reading; and (departure) the plates that the
-/// cast-proof reading finds where the thesis's found nothing.
+/// What the label stage is given besides the frame.
+#[derive(Clone, Copy)]
+pub struct LabelConfig<'a> {
+    pub params: &'a LabelParams,
+    pub sizes: &'a LabelSizes,
+    pub departures: Departures,
+}
+
+impl LabelConfig<'_> {
+    fn on(&self, d: Departure) -> bool {
+        self.departures.on(d)
+    }
+}
+
+/// Label boxes: the thesis's reading; and (departure `cast-proof-ink`)
+/// the plates that the cast-proof reading finds where the thesis's found
+/// nothing.
 pub fn detect_labels(
     pre: &Preprocessed,
     keep_mask: &Mat,
-    params: &Params,
-    fp: &FrameParams,
+    cfg: LabelConfig,
 ) -> Result<Vec<LabelBox>> {
-    let grey_model = shadow_model(pre, fp, Reading::GreyMinusV)?;
-    let mut boxes = labels_of(
-        pre,
-        keep_mask,
-        params,
-        fp,
-        Reading::GreyMinusV,
-        &grey_model,
-        None,
-    )?;
-    if !params.thesis_method {
-        let v_model = shadow_model(pre, fp, Reading::BlackHatV)?;
+    let grey_model = shadow_model(pre, cfg.sizes, Reading::GreyMinusV)?;
+    let mut boxes = labels_of(pre, keep_mask, cfg, Reading::GreyMinusV, &grey_model, None)?;
+    if cfg.on(Departure::CastProofInk) {
+        let v_model = shadow_model(pre, cfg.sizes, Reading::BlackHatV)?;
         let grey_closed = Some(&grey_model.0);
         for extra in labels_of(
             pre,
             keep_mask,
-            params,
-            fp,
+            cfg,
             Reading::BlackHatV,
             &v_model,
             grey_closed,
@@ -199,79 +135,141 @@ fn overlaps(a: &LabelBox, b: &LabelBox) -> bool {
     ix > 0 && iy > 0
 }
 
+/// One reading's text ink.
+struct Ink {
+    /// The contrast above the noise floor (0 below it).
+    cut: Mat,
+    /// Pixels at or above `level` (255).
+    ink: Mat,
+    level: f64,
+}
+
+/// The label boxes of one reading, pass by pass: ink, text regions, word
+/// blobs, plates around them, then the words without a plate.
 fn labels_of(
     pre: &Preprocessed,
     keep_mask: &Mat,
-    params: &Params,
-    fp: &FrameParams,
+    cfg: LabelConfig,
     reading: Reading,
     (closed, shadowless): &(Mat, Mat),
     grey_closed: Option<&Mat>,
 ) -> Result<Vec<LabelBox>> {
+    let Some(ink) = ink_of(keep_mask, cfg, reading, closed, shadowless)? else {
+        return Ok(Vec::new());
+    };
+    let regions = text_regions(&ink, keep_mask, cfg)?;
+    let frame_area = (pre.width as f64) * (pre.height as f64);
+    let words = word_blobs(&regions, &ink.ink, cfg.params, frame_area)?;
+    let (mut out, words) = if cfg.on(Departure::PlateBox) {
+        plates_around(pre, keep_mask, &ink.ink, &words, cfg, reading, closed, grey_closed)?
+    } else {
+        (Vec::new(), words)
+    };
+    let plates = out.len();
+    out.extend(text_boxes(pre, &ink, words, cfg)?);
+    if cfg.on(Departure::PlateBox) {
+        let loose = out.split_off(plates);
+        out = absorb_loose(out, loose, &ink.ink)?;
+    }
+    out.sort_by_key(|b| (b.y, b.x));
+    Ok(out)
+}
+
+/// Pass 1: the text ink of a reading; `None` where there is none.
+fn ink_of(
+    keep_mask: &Mat,
+    cfg: LabelConfig,
+    reading: Reading,
+    closed: &Mat,
+    shadowless: &Mat,
+) -> Result<Option<Ink>> {
+    let params = cfg.params;
     // Text found this way must sit on a plate that stands out, which lets
     // fainter ink count.
     let sensitivity = match reading {
         Reading::GreyMinusV => 1.0,
         Reading::BlackHatV => PLATE_INK_SENSITIVITY,
     };
-    // Departure: the black-hat scales with the light on the plate. As a
-    // Weber contrast, (closing - V) / closing, ink on a hazy or dim plate
-    // reads as it does on a bright one; the floor of 40 grey levels keeps
-    // noise on dark surfaces from becoming "contrast".
+    // Departure `weber-ink`: the black-hat scales with the light on the
+    // plate. As a Weber contrast, (closing - V) / closing, ink on a hazy or
+    // dim plate reads as it does on a bright one; the floor keeps noise on
+    // dark surfaces from becoming "contrast".
     let mut weber = Mat::default();
-    let scaled = if params.thesis_method {
-        shadowless
-    } else {
-        let floored = core::max_mat_f64(closed, 40.0)?.to_mat()?;
+    let scaled = if cfg.on(Departure::WeberInk) {
+        let floored = core::max_mat_f64(closed, WEBER_FLOOR)?.to_mat()?;
         core::divide2(shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
         &weber
+    } else {
+        shadowless
     };
     let mut masked = Mat::default();
     core::bitwise_and_def(scaled, keep_mask, &mut masked)?;
-    // Departure: responses below the noise floor are zeroed, or histogram
-    // equalisation turns sensor noise on flat surfaces into blobs.
+    // Departure `label-noise-floor`: responses below the noise floor are
+    // zeroed, or histogram equalisation turns sensor noise on flat
+    // surfaces into blobs.
+    let floor = if cfg.on(Departure::LabelNoiseFloor) {
+        params.label_noise_floor
+    } else {
+        0.0
+    };
     let mut cut = Mat::default();
     imgproc::threshold(
         &masked,
         &mut cut,
-        params.label_noise_floor * sensitivity,
+        floor * sensitivity,
         0.0,
         imgproc::THRESH_TOZERO,
     )?;
-
-    // Departure: in dim, noisy frames the Weber contrast of sensor noise
-    // on a dark surface reaches the ink level over much of the frame, the
-    // ink density then covers it, and the text's blob merges with all of
-    // it (set 7373's corner orbit: a legible plate missed in every frame;
-    // the contrast's 75th percentile 12 there, 5-6 in clean frames). The
-    // ink level rises to a multiple of that percentile.
-    let mut ink_level = params.label_ink_level * sensitivity;
-    if !params.thesis_method {
+    // Departure `ink-over-noise`: in dim, noisy frames the Weber contrast
+    // of sensor noise on a dark surface reaches the ink level over much of
+    // the frame, the ink density then covers it, and the text's blob
+    // merges with all of it (set 7373's corner orbit: a legible plate
+    // missed in every frame; the contrast's 75th percentile 12 there, 5-6
+    // in clean frames). The ink level rises to a multiple of that
+    // percentile.
+    let mut level = params.label_ink_level * sensitivity;
+    if cfg.on(Departure::InkOverNoise) {
         if let Some(q) = kept_quantile(&masked, keep_mask, 0.75)? {
-            ink_level = ink_level.max(INK_OVER_NOISE * q);
+            level = level.max(INK_OVER_NOISE * q);
         }
     }
     let mut ink = Mat::default();
-    imgproc::threshold(&cut, &mut ink, ink_level, 255.0, imgproc::THRESH_BINARY)?;
-    if !params.thesis_method {
+    imgproc::threshold(&cut, &mut ink, level, 255.0, imgproc::THRESH_BINARY)?;
+    if cfg.on(Departure::InkSpecks) {
         // Strokes are connected; sensor-noise specks above the level are not.
-        ink = super::interference::drop_isolated_pixels(&ink)?;
+        ink = drop_isolated_pixels(&ink)?;
     }
     if core::count_non_zero(&ink)? == 0 {
         // Equalising and Otsu would turn pure noise into blobs.
-        return Ok(Vec::new());
+        return Ok(None);
     }
+    Ok(Some(Ink { cut, ink, level }))
+}
 
-    let otsu = if params.thesis_method {
-        let mut equalised = Mat::default();
-        imgproc::equalize_hist(&cut, &mut equalised)?;
-        let mut blurred = Mat::default();
-        imgproc::gaussian_blur_def(
-            &equalised,
-            &mut blurred,
-            Size::new(fp.label_blur, fp.label_blur),
-            0.0,
+/// Pass 2: the text regions (255), within the keep-mask.
+fn text_regions(ink: &Ink, keep_mask: &Mat, cfg: LabelConfig) -> Result<Mat> {
+    let blur = cfg.sizes.blur;
+    let regions = if cfg.on(Departure::InkDensity) {
+        // Departure: one global Otsu threshold keeps only the plates of the
+        // strongest contrast in the frame. The density of ink, blurred by
+        // the same kernel, marks each text region on its own.
+        // On a pyramid level: the kernel is the stage's largest, and it
+        // only needs to mark regions.
+        let density = gaussian_blur_coarse(&ink.ink, blur)?;
+        let mut dense = Mat::default();
+        imgproc::threshold(
+            &density,
+            &mut dense,
+            cfg.params.label_density * 255.0,
+            255.0,
+            imgproc::THRESH_BINARY,
         )?;
+        dense
+    } else {
+        let mut equalised = Mat::default();
+        imgproc::equalize_hist(&ink.cut, &mut equalised)?;
+        let mut blurred = Mat::default();
+        imgproc::gaussian_blur_def(&equalised, &mut blurred, Size::new(blur, blur), 0.0)?;
         let mut otsu = Mat::default();
         imgproc::threshold(
             &blurred,
@@ -281,99 +279,117 @@ fn labels_of(
             imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
         )?;
         otsu
-    } else {
-        // Departure: one global Otsu threshold keeps only the plates of the
-        // strongest contrast in the frame. The density of ink, blurred by
-        // the same kernel, marks each text region on its own.
-        // On a pyramid level: the kernel is the stage's largest, and it
-        // only needs to mark regions.
-        let density = super::filters::gaussian_blur_coarse(&ink, fp.label_blur)?;
-        let mut dense = Mat::default();
-        imgproc::threshold(
-            &density,
-            &mut dense,
-            params.label_density * 255.0,
-            255.0,
-            imgproc::THRESH_BINARY,
-        )?;
-        dense
     };
     let mut blobs = Mat::default();
-    core::bitwise_and_def(&otsu, keep_mask, &mut blobs)?;
+    core::bitwise_and_def(&regions, keep_mask, &mut blobs)?;
+    Ok(blobs)
+}
+
+/// Pass 3: the boxes of the regions' external contours that can be words:
+/// inked and of some size (merging noise specks would chain them into one
+/// frame-wide box).
+fn word_blobs(
+    regions: &Mat,
+    ink: &Mat,
+    params: &LabelParams,
+    frame_area: f64,
+) -> Result<Vec<Rect>> {
     let mut contours: Vector<Vector<Point>> = Vector::new();
     imgproc::find_contours_def(
-        &blobs,
+        regions,
         &mut contours,
         imgproc::RETR_EXTERNAL,
         imgproc::CHAIN_APPROX_SIMPLE,
     )?;
-    let frame_area = (pre.width as f64) * (pre.height as f64);
-    let ink_of = |r: Rect| ink_fraction(&ink, r);
-    // Only inked blobs of some size can be words; merging noise specks
-    // would chain them into one frame-wide box.
     let mut words = Vec::new();
     for c in contours.iter() {
         let r = imgproc::bounding_rect(&c)?;
         let area = (r.width as f64) * (r.height as f64);
-        if area >= 0.25 * params.label_min_area * frame_area && ink_of(r)? >= params.label_min_ink {
+        if area >= WORD_MIN_AREA * params.label_min_area * frame_area
+            && ink_fraction(ink, r)? >= params.label_min_ink
+        {
             words.push(r);
         }
     }
-    let mut out = Vec::new();
-    let words = if params.thesis_method {
-        words
-    } else {
-        // Departure: the box is the plate, found around its text; where no
-        // plate stands out (text on a large light surface), the text box.
-        let rule = PlateRule {
-            veil: veil(pre, reading, &words)?,
-            ..PLATE
-        };
-        let (mut plates, mut loose) =
-            grow_plates(closed, keep_mask, &ink, &words, params, fp, rule)?;
-        // Only the cast-proof reading is given grey's closing.
-        if let Some(grey_closed) = grey_closed.filter(|_| !loose.is_empty()) {
-            // Departure: V is the brightest channel, so a dim yellow or
-            // green plate on a blue surface has the surface's V; in grey
-            // (weighted to green and red) it stands out. The text found on
-            // V is split again on the closing of grey, with a stricter
-            // plate: bright patches of a real pool floor split this way.
-            let (more, still) = grow_plates(
-                grey_closed,
-                keep_mask,
-                &ink,
-                &loose,
-                params,
-                fp,
-                PlateRule {
-                    veil: veil(pre, Reading::GreyMinusV, &loose)?,
-                    ..GREY_PLATE
-                },
-            )?;
-            plates.extend(more);
-            loose = still;
-        }
-        for r in merge_overlapping(plates) {
-            let area = (r.width as f64) * (r.height as f64);
-            if area < params.label_min_area * frame_area
-                || area > params.label_max_area * frame_area
-            {
-                continue;
-            }
-            out.push(LabelBox {
-                x: r.x,
-                y: r.y,
-                w: r.width,
-                h: r.height,
-                ink: ink_of(r)?,
-            });
-        }
-        match reading {
-            Reading::GreyMinusV => merge_words(loose),
-            Reading::BlackHatV => Vec::new(),
-        }
+    Ok(words)
+}
+
+/// Pass 4 (departure `plate-box`): the box is the plate, found around its
+/// text; where no plate stands out (text on a large light surface), the
+/// text box. Returns the plates and the words left without one.
+#[allow(clippy::too_many_arguments)]
+fn plates_around(
+    pre: &Preprocessed,
+    keep_mask: &Mat,
+    ink: &Mat,
+    words: &[Rect],
+    cfg: LabelConfig,
+    reading: Reading,
+    closed: &Mat,
+    grey_closed: Option<&Mat>,
+) -> Result<(Vec<LabelBox>, Vec<Rect>)> {
+    let (params, fp) = (cfg.params, cfg.sizes);
+    let frame_area = (pre.width as f64) * (pre.height as f64);
+    let rule = PlateRule {
+        veil: veil(pre, reading, words)?,
+        ..PLATE
     };
-    let plates = out.len();
+    let (mut plates, mut loose) = grow_plates(closed, keep_mask, ink, words, params, fp, rule)?;
+    // Only the cast-proof reading is given grey's closing.
+    if let Some(grey_closed) = grey_closed.filter(|_| !loose.is_empty()) {
+        // Departure: V is the brightest channel, so a dim yellow or
+        // green plate on a blue surface has the surface's V; in grey
+        // (weighted to green and red) it stands out. The text found on
+        // V is split again on the closing of grey, with a stricter
+        // plate: bright patches of a real pool floor split this way.
+        let (more, still) = grow_plates(
+            grey_closed,
+            keep_mask,
+            ink,
+            &loose,
+            params,
+            fp,
+            PlateRule {
+                veil: veil(pre, Reading::GreyMinusV, &loose)?,
+                ..GREY_PLATE
+            },
+        )?;
+        plates.extend(more);
+        loose = still;
+    }
+    let mut out = Vec::new();
+    for r in merge_overlapping(plates) {
+        let area = (r.width as f64) * (r.height as f64);
+        if area < params.label_min_area * frame_area || area > params.label_max_area * frame_area
+        {
+            continue;
+        }
+        out.push(LabelBox {
+            x: r.x,
+            y: r.y,
+            w: r.width,
+            h: r.height,
+            ink: ink_fraction(ink, r)?,
+        });
+    }
+    let words = match reading {
+        Reading::GreyMinusV => merge_words(loose),
+        Reading::BlackHatV => Vec::new(),
+    };
+    Ok((out, words))
+}
+
+/// Pass 5: the boxes of words without a plate that pass the thesis's
+/// area, aspect and ink tests and the departures' text tests.
+fn text_boxes(
+    pre: &Preprocessed,
+    ink: &Ink,
+    words: Vec<Rect>,
+    cfg: LabelConfig,
+) -> Result<Vec<LabelBox>> {
+    let params = cfg.params;
+    let frame_area = (pre.width as f64) * (pre.height as f64);
+    let mut out = Vec::new();
     for r in words {
         let area = (r.width as f64) * (r.height as f64);
         if area <= 0.0 {
@@ -387,29 +403,30 @@ fn labels_of(
         {
             continue;
         }
-        let ink_fraction = ink_of(r)?;
+        let ink_fraction = ink_fraction(&ink.ink, r)?;
         if ink_fraction < params.label_min_ink {
             continue;
         }
-        // Departure: text is a row of separate letters; a dark bar or pipe
-        // on a light surface is one or two long strokes.
-        if !params.thesis_method && letters_in(&ink, r)? < MIN_LETTERS {
+        // Departure `letters`: text is a row of separate letters; a dark
+        // bar or pipe on a light surface is one or two long strokes.
+        if cfg.on(Departure::Letters) && letters_in(&ink.ink, r)? < MIN_LETTERS {
             continue;
         }
-        // Departure: without a plate to vouch for it, text must stand
-        // well above the ink level; grain's blobs only just pass it.
-        if !params.thesis_method
-            && core::mean(&Mat::roi(&cut, r)?, &Mat::roi(&ink, r)?)?[0]
-                < LOOSE_TEXT_CONTRAST * ink_level
+        // Departure `loose-text-contrast`: without a plate to vouch for
+        // it, text must stand well above the ink level; grain's blobs
+        // only just pass it.
+        if cfg.on(Departure::LooseTextContrast)
+            && core::mean(&Mat::roi(&ink.cut, r)?, &Mat::roi(&ink.ink, r)?)?[0]
+                < LOOSE_TEXT_CONTRAST * ink.level
         {
             continue;
         }
         // The blob is the text; the plate around it has a margin of about
         // a third of the text height (clipped to the frame).
-        let pad = if params.thesis_method {
-            0
+        let pad = if cfg.on(Departure::PlateBox) {
+            (TEXT_MARGIN * r.height as f64).round() as i32
         } else {
-            (0.3 * r.height as f64).round() as i32
+            0
         };
         let (x0, y0) = ((r.x - pad).max(0), (r.y - pad).max(0));
         let x1 = (r.x + r.width + pad).min(pre.width as i32);
@@ -422,13 +439,20 @@ fn labels_of(
             ink: ink_fraction,
         });
     }
-    if !params.thesis_method {
-        let loose = out.split_off(plates);
-        out = absorb_loose(out, loose, &ink)?;
-    }
-    out.sort_by_key(|b| (b.y, b.x));
     Ok(out)
 }
+
+/// The Weber contrast's least closing, grey levels: below it noise on a
+/// dark surface would become "contrast".
+const WEBER_FLOOR: f64 = 40.0;
+
+/// A word blob may be a quarter of the smallest label box: a plate's
+/// text is smaller than the plate.
+const WORD_MIN_AREA: f64 = 0.25;
+
+/// A plate's margin around text found without one, as a fraction of the
+/// text height.
+const TEXT_MARGIN: f64 = 0.3;
 
 /// Fraction of `r` covered by ink.
 fn ink_fraction(ink: &impl MatTraitConst, r: Rect) -> Result<f64> {
@@ -486,8 +510,8 @@ fn grow_plates(
     keep_mask: &Mat,
     ink: &Mat,
     words: &[Rect],
-    params: &Params,
-    fp: &FrameParams,
+    params: &LabelParams,
+    fp: &LabelSizes,
     rule: PlateRule,
 ) -> Result<(Vec<Rect>, Vec<Rect>)> {
     let (w, h) = (closed.cols(), closed.rows());
@@ -501,12 +525,12 @@ fn grow_plates(
     // for the frame: the words' windows overlap.
     let kernel = imgproc::get_structuring_element_def(
         imgproc::MORPH_RECT,
-        Size::new(fp.label_close, fp.label_close),
+        Size::new(fp.close, fp.close),
     )?;
     let mut opened = Mat::default();
     imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
     let window_of = |word: Rect| {
-        let margin = word.width.max(word.height) / 2 + fp.label_close;
+        let margin = word.width.max(word.height) / 2 + fp.close;
         let x0 = (word.x - margin).max(0);
         let y0 = (word.y - margin).max(0);
         let x1 = (word.x + word.width + margin).min(w);
@@ -621,7 +645,7 @@ fn veil(pre: &Preprocessed, reading: Reading, words: &[Rect]) -> Result<f64> {
         Reading::GreyMinusV => (pre.gray_histogram()?, pre.gray.total()),
         Reading::BlackHatV => (pre.v_histogram()?, pre.v.total()),
     };
-    Ok((super::edges::quantile_of(hist, n as u64, 0.01) - VEIL_BASE).max(0.0))
+    Ok((quantile_of(hist, n as u64, 0.01) - VEIL_BASE).max(0.0))
 }
 
 /// Dark levels up to this are the scene's own shades (shadows, dark
@@ -633,11 +657,11 @@ fn veil(pre: &Preprocessed, reading: Reading, words: &[Rect]) -> Result<f64> {
 const VEIL_BASE: f64 = 40.0;
 
 fn kept_quantile(masked: &Mat, keep: &Mat, q: f64) -> Result<Option<f64>> {
-    let mut hist = super::edges::histogram(masked)?;
+    let mut hist = histogram(masked)?;
     let total = masked.total() as u64;
     let kept = core::count_non_zero(keep)? as u64;
     hist[0] = hist[0].saturating_sub(total - kept);
-    Ok((kept >= 16).then(|| super::edges::quantile_of(&hist, kept, q)))
+    Ok((kept >= 16).then(|| quantile_of(&hist, kept, q)))
 }
 
 /// The `q` quantile of the values of `img` where `mask` is set and
@@ -658,7 +682,7 @@ fn masked_quantile(
         }
     }
     let total: u64 = hist.iter().sum();
-    Ok((total >= 16).then(|| super::edges::quantile_of(&hist, total, q)))
+    Ok((total >= 16).then(|| quantile_of(&hist, total, q)))
 }
 
 fn plates_in_window(
@@ -666,7 +690,7 @@ fn plates_in_window(
     ink: &Mat,
     window: Rect,
     word: Rect,
-    params: &Params,
+    params: &LabelParams,
     seeded: Option<Seeded>,
     rule: PlateRule,
 ) -> Result<Vec<Rect>> {
@@ -715,7 +739,7 @@ fn plates_in_window(
             (level, Some(core::mean(&sub, &kept_dark)?[0]))
         }
     };
-    let parts = super::components::components(&bright, 4, Some(&sub))?;
+    let parts = components(&bright, 4, Some(&sub))?;
     // The background of the labelling is the dark class.
     let dark_mean = masked_dark_mean.unwrap_or(parts.list[0].mean());
     let ink_window = Mat::roi(ink, window)?;
@@ -937,7 +961,7 @@ const MIN_PLATE_LETTERS: usize = 2;
 /// Separate ink strokes of a few pixels or more in `r`.
 fn letters_in(ink: &Mat, r: Rect) -> Result<usize> {
     let roi = Mat::roi(ink, r)?.try_clone()?;
-    let strokes = super::components::components(&roi, 8, None)?;
+    let strokes = components(&roi, 8, None)?;
     Ok(strokes.list.iter().skip(1).filter(|c| c.area >= 4).count())
 }
 
@@ -1006,7 +1030,21 @@ fn merge_while(mut rects: Vec<Rect>, joinable: impl Fn(&Rect, &Rect) -> bool) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::Params;
+    use crate::stages::overlay::overlay_mask;
     use crate::stages::preprocess::preprocess;
+
+    /// The label stage as the pipeline runs it, with `p`.
+    fn labels_with(pre: &Preprocessed, p: &Params) -> Vec<LabelBox> {
+        let fp = p.for_frame(pre.width, pre.height);
+        let keep = overlay_mask(pre, &p.overlay, &fp.overlay, p.departures).unwrap();
+        let cfg = LabelConfig {
+            params: &p.labels,
+            sizes: &fp.labels,
+            departures: p.departures,
+        };
+        detect_labels(pre, &keep, cfg).unwrap()
+    }
 
     /// Dark top plate lit from one side, with a yellow label carrying text.
     fn plate_scene(with_label: bool) -> Mat {
@@ -1056,10 +1094,7 @@ mod tests {
 
     fn run(img: &Mat) -> Vec<LabelBox> {
         let pre = preprocess(img).unwrap();
-        let params = Params::default();
-        let fp = params.for_frame(pre.width, pre.height);
-        let keep = overlay_mask(&pre, &params, &fp).unwrap();
-        detect_labels(&pre, &keep, &params, &fp).unwrap()
+        labels_with(&pre, &Params::default())
     }
 
     /// A 640x360 surface of one colour with a plate of another.
@@ -1399,9 +1434,14 @@ mod tests {
         let pre = preprocess(&img).unwrap();
         let params = Params::default();
         let fp = params.for_frame(640, 360);
-        let keep = overlay_mask(&pre, &params, &fp).unwrap();
+        let keep = overlay_mask(&pre, &params.overlay, &fp.overlay, params.departures).unwrap();
         assert_eq!(*keep.at_2d::<u8>(22, 60).unwrap(), 0);
         assert_eq!(*keep.at_2d::<u8>(180, 320).unwrap(), 255);
-        assert!(detect_labels(&pre, &keep, &params, &fp).unwrap().is_empty());
+        let cfg = LabelConfig {
+            params: &params.labels,
+            sizes: &fp.labels,
+            departures: params.departures,
+        };
+        assert!(detect_labels(&pre, &keep, cfg).unwrap().is_empty());
     }
 }

@@ -7,15 +7,9 @@
 //! Angles are compared modulo 2 pi, so a pair straddling theta = 0 merges
 //! (the thesis listing never merges it).
 
+pub use super::hough::VotedLine;
 use crate::geometry::Line;
 use std::f64::consts::{PI, TAU};
-
-/// A Hough line with its accumulator votes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct VotedLine {
-    pub line: Line,
-    pub votes: f64,
-}
 
 /// A merged group: the vote-weighted mean of its members.
 #[derive(Clone, Copy, Debug, PartialEq)]

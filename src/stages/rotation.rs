@@ -1,7 +1,10 @@
 //! Reference line and rotation (thesis step 1, SPEC section 4).
 
-use super::classify::LineClass;
-use crate::geometry::{Camera, Line};
+pub use super::classify::ClassifiedLine;
+use super::labels::LabelBox;
+use super::profile::edge_profile;
+use opencv::core::Mat;
+use crate::geometry::Camera;
 use crate::stages::refine::Segment;
 use serde::Serialize;
 
@@ -31,20 +34,6 @@ impl Direction {
             Direction::Right => Direction::Left,
             Direction::Hold => Direction::Hold,
         }
-    }
-}
-
-/// A merged, refined, classified line.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ClassifiedLine {
-    pub segment: Segment,
-    pub class: LineClass,
-    pub votes: f64,
-}
-
-impl ClassifiedLine {
-    pub fn line(&self) -> &Line {
-        &self.segment.line
     }
 }
 
@@ -153,9 +142,82 @@ pub fn maneuver(rotation: &Rotation, sway_m: f64) -> Maneuver {
     }
 }
 
+/// The rules that decide which lines may bound the top surface.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceRules {
+    /// Departure `ridges`: a thin line with the same surface on both sides
+    /// is not an edge.
+    pub ridges: bool,
+    /// Departure `label-lines`: a line within a label plate is not an edge.
+    pub label_lines: bool,
+    /// Frame height over the reference height: the profile's widths scale.
+    pub scale: f64,
+}
+
+/// The lines that may be surface edges. A reference edge bounds the top
+/// surface, so it is a step in brightness; a thin line with the same
+/// surface on both sides (a cable or pipe on the seabed, a crack, a seam)
+/// is not. Nor is a line that lies within a label plate (its text, its
+/// rim): the thesis's mask meant to erase plates, but a plate whose colour
+/// falls short of the mask's threshold stays. Near-vertical lines all stay.
+pub fn surface_edges(
+    lines: &[ClassifiedLine],
+    gray: &Mat,
+    labels: &[LabelBox],
+    rules: SurfaceRules,
+) -> Vec<ClassifiedLine> {
+    let k = rules.scale;
+    lines
+        .iter()
+        .filter(|l| {
+            if !l.class.is_horizontal() {
+                return true;
+            }
+            let ridge = rules.ridges
+                && edge_profile(
+                    gray,
+                    &l.segment,
+                    PROFILE_CORE_PX * k,
+                    PROFILE_NEAR_PX * k,
+                    PROFILE_FAR_PX * k,
+                )
+                .is_ok_and(|pr| !pr.is_surface_edge());
+            let on_label = rules.label_lines
+                && labels
+                    .iter()
+                    .any(|b| within_box(&l.segment, b, LABEL_MARGIN_PX * k));
+            !ridge && !on_label
+        })
+        .copied()
+        .collect()
+}
+
+/// The cross-section of a candidate edge (px at 720 rows): its core
+/// band, and the near and far distances its sides are sampled between
+/// (a blur width and more from the line, where the surfaces are plain).
+const PROFILE_CORE_PX: f64 = 1.5;
+const PROFILE_NEAR_PX: f64 = 6.0;
+const PROFILE_FAR_PX: f64 = 15.0;
+
+/// A line within this many px (at 720 rows) of a label box is the box's:
+/// its rim is drawn a pixel or two outside the ink.
+const LABEL_MARGIN_PX: f64 = 3.0;
+
+/// Both ends of `segment` inside `b` grown by `margin` px.
+pub fn within_box(segment: &Segment, b: &LabelBox, margin: f64) -> bool {
+    let inside = |q: crate::geometry::Point| {
+        q.x >= b.x as f64 - margin
+            && q.x <= (b.x + b.w) as f64 + margin
+            && q.y >= b.y as f64 - margin
+            && q.y <= (b.y + b.h) as f64 + margin
+    };
+    inside(segment.start) && inside(segment.end)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Line;
     use crate::geometry::Point;
     use crate::stages::classify::classify;
 

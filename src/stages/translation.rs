@@ -1,7 +1,7 @@
 //! Lateral target: the midpoint of the reference edge (SPEC section 4).
 
 use super::refine::Segment;
-use super::rotation::Direction;
+use super::rotation::{ClassifiedLine, Direction, Rotation};
 use crate::geometry::{Camera, Line, Point};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -417,6 +417,81 @@ fn translation_at(
         direction: Direction::of(offset_px, tolerance * camera.width),
     }
 }
+
+/// The frame the lateral target is found in.
+#[derive(Clone, Copy, Debug)]
+pub struct TargetFrame {
+    pub width: u32,
+    pub height: u32,
+    /// The line stages' masked border, px.
+    pub border: i32,
+    /// The lines were refined (departure `refine-lines`): their extents
+    /// are known. Unrefined Hough lines span the frame.
+    pub refined: bool,
+}
+
+/// The lateral target of the reference edge (SPEC section 4), with its
+/// clipped ends extended to corners where structure lines show them. The
+/// steps: the beam's extent, corners, faded ends, the open end.
+pub fn lateral_target(
+    rotation: &Rotation,
+    lines: &[ClassifiedLine],
+    camera: &Camera,
+    frame: &TargetFrame,
+    tolerance: f64,
+    height_m: Option<f64>,
+) -> Translation {
+    let (w, h, border) = (frame.width, frame.height, frame.border);
+    if !frame.refined {
+        // Unrefined Hough lines span the frame: no extent to reason about.
+        return estimate_translation(&rotation.reference.segment, camera, tolerance, height_m);
+    }
+    let segments_of = |horizontal: bool| -> Vec<Segment> {
+        lines
+            .iter()
+            .filter(|l| l.class.is_horizontal() == horizontal)
+            .map(|l| l.segment)
+            .collect()
+    };
+    let vertical_runs = segments_of(false);
+    // An edge run stops a little short of the masked border (the blur's
+    // reach, the run's gap rule): an end this close to the border is where
+    // the edge leaves the frame, not a corner.
+    let margin = border as f64 + (0.02 * w as f64).max(3.0);
+    let frame = (w as f64, h as f64);
+    let visible = beam_extent(
+        &rotation.reference.segment,
+        &segments_of(true),
+        BEAM_GAP * h as f64,
+        COLLINEAR_RUN * h as f64,
+    );
+    let edge = extend_to_corners(&visible, &vertical_runs, frame.0, frame.1, margin);
+    let corners = cornered_ends(&visible, &vertical_runs, frame);
+    let (edge, reached) = extend_faded_ends(
+        &edge,
+        &vertical_runs,
+        frame,
+        margin,
+        CORNER_REACH * frame.1,
+        corners,
+    );
+    let corners = (corners.0 || reached.0, corners.1 || reached.1);
+    let side = open_end_side(&visible, &edge, frame, margin, corners);
+    estimate_translation(&edge, camera, tolerance, height_m)
+        .towards_open_end(side, &edge.line, camera, tolerance, height_m)
+}
+
+/// Farthest an end of another run may lie from the reference's line, as
+/// a fraction of the frame height, for the run to be the same edge (4 px
+/// at 480 rows). 2 px at 480 rows joined none of the runs that H.264 at
+/// CRF 40 splits (sway on sets 4242/6464 so compressed 69.6%); 4 and 6:
+/// 78.6%, every figure of the clean sets and the closed loop unchanged.
+const COLLINEAR_RUN: f64 = 0.008;
+
+/// The widest gap between a beam's two edges, as a fraction of the frame
+/// height (a 0.2 m beam at 1.5 m range and 60 deg field of view, 720 rows:
+/// about 40 px).
+const BEAM_GAP: f64 = 0.06;
 
 #[cfg(test)]
 mod tests {

@@ -1,5 +1,8 @@
 //! Vanishing point of the near-vertical structure lines (SPEC section 4).
 
+use super::classify::{classify, ClassifiedLine, EdgeEvidence};
+use super::hough::VotedLine;
+use super::refine::{distinct, Segment};
 use crate::geometry::{Camera, Line, Point};
 
 /// Least-squares intersection: the point minimising the sum of squared
@@ -402,6 +405,73 @@ pub fn refine_vertical_vanishing_point(
     });
     refined.unwrap_or(start)
 }
+
+/// The vertical vanishing point of the frame's near-vertical lines. With
+/// `robust` (departure `robust-vp`) the estimate on the camera's sphere of
+/// directions, refined (with `evidence`, departure `refine-lines`) on every
+/// near-vertical Hough line fitted to its own edge; without, SPEC's
+/// least-squares intersection of classes 4-6.
+pub fn vanishing_point(
+    lines: &[ClassifiedLine],
+    hough: &[VotedLine],
+    evidence: Option<&EdgeEvidence>,
+    camera: &Camera,
+    robust: bool,
+) -> Option<Point> {
+    let verticals: Vec<AnchoredLine> = lines
+        .iter()
+        .filter(|l| l.class.is_vertical())
+        .map(|l| anchored(&l.segment))
+        .collect();
+    if !robust {
+        return least_squares_intersection(verticals.iter().map(|v| &v.line));
+    }
+    let vp = vertical_vanishing_point(&verticals, camera)?;
+    let Some(evidence) = evidence else {
+        return Some(vp);
+    };
+    // Departure: the point is refined on every near-vertical Hough line,
+    // each fitted to its own edge, not only the merged groups: merging
+    // (within 40 px and 0.25 rad) keeps one line of each bundle of
+    // converging verticals, and the bundles fix the point. The merged
+    // lines still choose the family (unmerged, the receding top edges
+    // outnumber the verticals in a view down onto the module).
+    let is_vertical = |l: &Line| classify(l).is_some_and(|c| c.is_vertical());
+    let refined: Vec<Segment> = hough
+        .iter()
+        .filter(|v| is_vertical(&v.line))
+        .take(VP_REFINE_LINES)
+        .map(|v| evidence.refine(&v.line))
+        .filter(|s| s.support > 0 && is_vertical(&s.line))
+        .collect();
+    let all: Vec<AnchoredLine> = distinct(refined, DISTINCT_ANGLE_DEG.to_radians(), DISTINCT_OFFSET_PX)
+        .iter()
+        .map(anchored)
+        .collect();
+    Some(refine_vertical_vanishing_point(vp, &all, camera))
+}
+
+/// A segment as a line anchored at its midpoint, weighted by its length.
+fn anchored(s: &Segment) -> AnchoredLine {
+    AnchoredLine {
+        line: s.line,
+        anchor: s.midpoint(),
+        weight: s.length().max(1.0),
+    }
+}
+
+/// The vanishing point is refined on at most this many near-vertical
+/// Hough lines, the strongest (Hough orders them by votes): the weak ones
+/// add noise within the agreement tolerance and cost a refinement each.
+/// York Urban median error with all of them 1.88 deg, the strongest 128
+/// 1.88, 64 1.59, 32 1.46 (75th percentile 3.75, 3.75, 3.67, 3.90); the
+/// rendered sets' vertical points unchanged by any of these.
+const VP_REFINE_LINES: usize = 64;
+
+/// Refined Hough lines of one edge agree to within a fraction of Hough's
+/// 1 degree and 1 px bins: closer than this they are one line.
+const DISTINCT_ANGLE_DEG: f64 = 0.5;
+const DISTINCT_OFFSET_PX: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {
