@@ -51,71 +51,71 @@ macro_rules! departures {
 departures! {
     /// Fit each merged Hough line to its edge pixels (sub-degree yaw) and
     /// find its visible extent; lines without an edge run are dropped.
-    RefineLines = "refine-lines", numbers "8, 14, 18", test "stages::refine::tests";
+    RefineLines = "refine-lines", numbers "8, 14, 18", test "stages::refine::tests::fit_recovers_exact_angle_from_quantised_hough_line";
     /// Take Canny edges of the stretched grey image too: V - S misses grey
     /// structure in colour-cast water.
-    GreyEdges = "grey-edges", numbers "13, 43", test "stages::edges::tests::grey_structure_in_green_water_gives_edges";
+    GreyEdges = "grey-edges", numbers "13, 43", test "stages::edges::tests::grey_face_on_blue_water_gives_edges_on_its_outline_only";
     /// Drop edge chains too small to be structure: the rings of marine snow.
-    SnowRings = "snow-rings", numbers "20", test "stages::edges::tests::marine_snow_rings_are_dropped";
+    SnowRings = "snow-rings", numbers "20", test "stages::edges::tests::rings_are_dropped_long_chains_kept";
     /// A thin ridge or groove (cable, crack) or an edge without a step
     /// between its sides cannot be the reference edge.
-    Ridges = "ridges", numbers "19, 44", test "stages::profile::tests";
+    Ridges = "ridges", numbers "19, 44", test "stages::profile::tests::a_thin_line_seen_from_its_flank_is_a_ridge_a_ringing_step_is_not";
     /// Long thin yellow or white blobs (beams, pipes) stay visible to the
     /// line stages; the thesis's mask erases them with the labels.
-    BeamsVisible = "beams-visible", numbers "25, 48", test "stages::interference::tests";
+    BeamsVisible = "beams-visible", numbers "25, 48", test "stages::interference::tests::yellow_beams_stay_visible_yellow_plates_are_masked";
     /// Video: a reference edge that jumps away from the edge tracked over
     /// the last frames gives way to a candidate that continues the track.
-    TrackReference = "track-reference", numbers "24", test "temporal::tests";
+    TrackReference = "track-reference", numbers "24", test "temporal::tests::a_jump_away_from_the_track_takes_the_candidate_that_continues_it";
     /// Label stage: black-hat responses below --label-noise-floor are sensor
     /// noise, zeroed before the text is read.
-    LabelNoiseFloor = "label-noise-floor", numbers "10", test "stages::labels::tests";
+    LabelNoiseFloor = "label-noise-floor", numbers "10", test "stages::labels::tests::plain_plate_has_no_labels";
     /// In a grainy frame the edge blur widens: grain's gradient falls with
     /// the square of the blur, a step's only with the blur.
     GrainBlur = "grain-blur", numbers "50", test "pipeline::tests::a_dim_beam_in_heavy_grain_is_the_reference";
     /// Canny's thresholds stay above the gradient of the camera's grain.
-    CannyOverGrain = "canny-over-grain", numbers "40", test "stages::edges::tests";
+    CannyOverGrain = "canny-over-grain", numbers "40", test "stages::edges::tests::grain_makes_no_edges_where_a_step_still_makes_one";
     /// In a grainy frame the interference mask is thresholded on a median,
     /// not on the noisy hue of dark pixels.
-    GrainMaskMedian = "grain-mask-median", numbers "47", test "stages::interference::tests";
+    GrainMaskMedian = "grain-mask-median", numbers "47", test "stages::interference::tests::grain_in_dim_water_does_not_mask_the_frame";
     /// Isolated pixels and blobs smaller than a word are dropped from the
     /// interference mask before its dilation (marine snow, sensor noise).
-    MaskSpeckFilter = "mask-speck-filter", numbers "9", test "stages::interference::tests";
+    MaskSpeckFilter = "mask-speck-filter", numbers "9", test "stages::interference::tests::snow_specks_go_text_words_stay";
     /// Black bands at the frame's sides (pillar- and letterbox) are border.
-    BlackBands = "black-bands", numbers "46", test "stages::interference::tests";
+    BlackBands = "black-bands", numbers "46", test "stages::interference::tests::black_bands_are_found_and_masked_dark_water_is_not_a_band";
     /// The label stage masks a 2 px border, not the lines' 10 px: plates cut
     /// by the frame's edge keep their text.
-    LabelBorder = "label-border", numbers "22", test "stages::labels::tests";
+    LabelBorder = "label-border", numbers "22", test "stages::labels::tests::dim_plate_cut_by_the_frame_beside_overlay_text_is_found";
     /// Labels are also read on V's own shadow model and on grey: the
     /// thesis's closing(grey) - V reading vanishes under a colour cast.
-    CastProofInk = "cast-proof-ink", numbers "23, 37", test "stages::labels::tests";
+    CastProofInk = "cast-proof-ink", numbers "23, 37", test "stages::labels::tests::dim_green_plate_on_a_blue_surface_of_the_same_value_is_found";
     /// Ink is the Weber contrast over a floored closing, so a plate in a dim
     /// or hazy frame reads as it does in a bright one.
-    WeberInk = "weber-ink", numbers "16, 45", test "stages::labels::tests";
+    WeberInk = "weber-ink", numbers "16, 45", test "stages::labels::tests::plate_in_hazy_water_is_found";
     /// The ink level rises with the frame's noise (a multiple of the
     /// contrast's 75th percentile).
-    InkOverNoise = "ink-over-noise", numbers "39", test "stages::labels::tests";
+    InkOverNoise = "ink-over-noise", numbers "39", test "stages::labels::tests::label_under_uneven_light_is_found";
     /// Isolated ink pixels are dropped: strokes are connected, noise specks
     /// are not.
-    InkSpecks = "ink-specks", numbers "39", test "stages::labels::tests";
+    InkSpecks = "ink-specks", numbers "39", test "stages::labels::tests::plain_plate_has_no_labels";
     /// Text regions are where the blurred ink covers --label-density, not
     /// the thesis's histogram equalisation and Otsu.
-    InkDensity = "ink-density", numbers "10, 16", test "stages::labels::tests";
+    InkDensity = "ink-density", numbers "10, 16", test "stages::labels::tests::label_under_uneven_light_is_found";
     /// The box is the plate found around its text (with its margin; loose
     /// words absorbed), not the text blob.
-    PlateBox = "plate-box", numbers "22, 30, 49", test "stages::labels::tests";
+    PlateBox = "plate-box", numbers "22, 30, 49", test "stages::labels::tests::turned_plates_are_level_rectangles_patches_and_posts_are_not";
     /// Text is a row of separate letters; a dark bar or pipe is one or two
     /// long strokes.
-    Letters = "letters", numbers "22", test "stages::labels::tests";
+    Letters = "letters", numbers "22", test "stages::labels::tests::turned_plates_are_level_rectangles_patches_and_posts_are_not";
     /// Text without a plate must stand well above the ink level; grain's
     /// blobs only just pass it.
-    LooseTextContrast = "loose-text-contrast", numbers "41", test "stages::labels::tests";
+    LooseTextContrast = "loose-text-contrast", numbers "41", test "stages::labels::tests::text_without_a_plate_must_stand_well_above_the_ink_level";
     /// A level line within a label plate (its text, its rim) cannot be the
     /// reference edge.
     LabelLines = "label-lines", numbers "26", test "pipeline::tests::lines_of_a_label_plate_cannot_be_the_reference";
     /// The vertical vanishing point is estimated robustly on the camera's
     /// sphere of directions and refined on every vertical edge, not as the
     /// least-squares intersection of classes 4-6.
-    RobustVanishingPoint = "robust-vp", numbers "5, 31", test "stages::vanishing::tests";
+    RobustVanishingPoint = "robust-vp", numbers "5, 31", test "stages::vanishing::tests::robust_point_ignores_lines_meeting_elsewhere";
 }
 
 /// The set of departures in force.
@@ -211,6 +211,27 @@ mod tests {
         names.dedup();
         assert_eq!(names.len(), Departure::ALL.len());
         assert!(Departure::ALL.len() < 64);
+    }
+
+    /// The test named for each departure exists where its path says.
+    #[test]
+    fn each_pinning_test_exists() {
+        for d in Departure::ALL {
+            let path: Vec<&str> = d.test().split("::").collect();
+            let (name, module) = path.split_last().unwrap();
+            assert_eq!(module.last(), Some(&"tests"), "{}", d.test());
+            let file = format!(
+                "{}/src/{}.rs",
+                env!("CARGO_MANIFEST_DIR"),
+                module[..module.len() - 1].join("/")
+            );
+            let source = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{file}: {e}"));
+            assert!(
+                source.contains(&format!("fn {name}()")),
+                "{}: no test {name} in {file}",
+                d.name()
+            );
+        }
     }
 
     #[test]
