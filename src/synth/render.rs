@@ -440,6 +440,14 @@ fn grey_of(px: [u8; 3]) -> f64 {
 }
 
 /// Renders one frame. `module = None` is open water.
+///
+/// The steps, in order: ray-cast every pixel ([`ray_cast`]), add marine
+/// snow in front of the surfaces hit ([`add_marine_snow`]), blur
+/// ([`blur_optics`]), add sensor noise ([`add_sensor_noise`]), burn in the
+/// overlay text ([`draw_overlay`]), and work out the ground truth. Each
+/// step's random draws come from its own seed, but the order of the steps
+/// is part of the output (snow is blurred and noised, the overlay is not):
+/// a seed gives the same frame, bit for bit.
 pub fn render(
     camera: &Camera,
     hfov_deg: f64,
@@ -448,36 +456,108 @@ pub fn render(
     module: Option<&Module>,
     env: &Environment,
 ) -> Result<(Mat, Truth)> {
-    let (w, h) = (camera.width as i32, camera.height as i32);
     let fr = Frame::new(pose);
-    let seabed_c = -module.map_or(3.0, |m| m.size[2]);
-    let axis = unit_ray(camera, Point::new(camera.cx, camera.cy));
+    let scene = Scene {
+        camera,
+        fr: &fr,
+        module,
+        env,
+        seabed_c: -module.map_or(3.0, |m| m.size[2]),
+        axis: unit_ray(camera, Point::new(camera.cx, camera.cy)),
+    };
+    let cast = ray_cast(&scene);
+    let mut img = cast.to_mat()?;
+    add_marine_snow(&mut img, &cast.depth, camera, env)?;
+    blur_optics(&mut img, env)?;
+    add_sensor_noise(&mut img, env)?;
+    draw_overlay(&mut img, env)?;
+    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env)?;
+    Ok((img, truth))
+}
+
+/// What every ray of a frame needs: the camera and its pose, the module
+/// (None: open water), the water, the seabed's height `seabed_c` (module
+/// frame) and the camera's view axis `axis` (vehicle frame), which the
+/// spotlight points along.
+struct Scene<'a> {
+    camera: &'a Camera,
+    fr: &'a Frame,
+    module: Option<&'a Module>,
+    env: &'a Environment,
+    seabed_c: f64,
+    axis: [f64; 3],
+}
+
+impl Scene<'_> {
+    /// The pixel at (x, y), sampled at its centre, and the range to the
+    /// surface it sees (infinite for open water).
+    fn shade(&self, x: i32, y: i32) -> ([u8; 3], f64) {
+        let (env, module) = (self.env, self.module);
+        let dv = unit_ray(self.camera, Point::new(x as f64 + 0.5, y as f64 + 0.5));
+        let dm = self.fr.dir_to_module(dv);
+        let (t, albedo, normal) = match intersect(self.fr.cam, dm, module, self.seabed_c) {
+            Hit::Module { t, normal, p } => (t, module_albedo(module.unwrap(), p, normal), normal),
+            Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
+            Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
+        };
+        let col = if t.is_finite() {
+            let lit = Lighting { t, dv, dm, normal };
+            lit.radiance(env, self.axis, albedo)
+        } else {
+            // Open water fades darker upward from the view axis.
+            let up = (dv[2] - self.axis[2]).clamp(-1.0, 1.0);
+            scale(env.backscatter, 0.95 - 0.35 * up)
+        };
+        (to_pixel(env, col), t)
+    }
+
+    /// Shades one image row into `row`, and the ranges of the surfaces hit
+    /// into `row_depth` (left as they are where a ray meets only water).
+    fn shade_row(&self, y: i32, row: &mut [[u8; 3]], row_depth: &mut [f64]) {
+        for (x, (px, d)) in row.iter_mut().zip(row_depth.iter_mut()).enumerate() {
+            let (pixel, t) = self.shade(x as i32, y);
+            *px = pixel;
+            if t.is_finite() {
+                *d = t;
+            }
+        }
+    }
+}
+
+/// The ray-cast frame, row-major: BGR pixels and the range each pixel's
+/// ray travelled (infinite for open water), which decides whether a snow
+/// particle is in front of the scene.
+struct RayCast {
+    w: i32,
+    h: i32,
+    pixels: Vec<[u8; 3]>,
+    depth: Vec<f64>,
+}
+
+impl RayCast {
+    fn to_mat(&self) -> Result<Mat> {
+        let (w, h) = (self.w, self.h);
+        let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0))?;
+        for y in 0..h {
+            let row = img.at_row_mut::<Vec3b>(y)?;
+            for (dst, src) in row
+                .iter_mut()
+                .zip(&self.pixels[(y * w) as usize..((y + 1) * w) as usize])
+            {
+                *dst = Vec3b::from(*src);
+            }
+        }
+        Ok(img)
+    }
+}
+
+/// Ray-casts every pixel. Rows are independent: they are split in bands
+/// over up to 8 threads; each pixel depends on its position alone, so the
+/// result does not depend on the number of threads.
+fn ray_cast(scene: &Scene) -> RayCast {
+    let (w, h) = (scene.camera.width as i32, scene.camera.height as i32);
     let mut pixels = vec![[0u8; 3]; (w * h) as usize];
     let mut depth = vec![f64::INFINITY; (w * h) as usize];
-    let shade_row = |y: i32, row: &mut [[u8; 3]], row_depth: &mut [f64]| {
-        for x in 0..w {
-            let dv = unit_ray(camera, Point::new(x as f64 + 0.5, y as f64 + 0.5));
-            let dm = fr.dir_to_module(dv);
-            let (t, albedo, normal) = match intersect(fr.cam, dm, module, seabed_c) {
-                Hit::Module { t, normal, p } => {
-                    (t, module_albedo(module.unwrap(), p, normal), normal)
-                }
-                Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
-                Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
-            };
-            let col = if t.is_finite() {
-                row_depth[x as usize] = t;
-                let lit = Lighting { t, dv, dm, normal };
-                lit.radiance(env, axis, albedo)
-            } else {
-                // Open water fades darker upward from the view axis.
-                let up = (dv[2] - axis[2]).clamp(-1.0, 1.0);
-                scale(env.backscatter, 0.95 - 0.35 * up)
-            };
-            row[x as usize] = to_pixel(env, col);
-        }
-    };
-    // Rows are independent: split them over the cores.
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .clamp(1, 8);
@@ -488,31 +568,33 @@ pub fn render(
             .zip(depth.chunks_mut(rows_per * w as usize))
             .enumerate()
         {
-            let shade_row = &shade_row;
             scope.spawn(move || {
                 for (j, (row, row_depth)) in pix
                     .chunks_mut(w as usize)
                     .zip(dep.chunks_mut(w as usize))
                     .enumerate()
                 {
-                    shade_row((k * rows_per + j) as i32, row, row_depth);
+                    scene.shade_row((k * rows_per + j) as i32, row, row_depth);
                 }
             });
         }
     });
-    let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0))?;
-    for y in 0..h {
-        let row = img.at_row_mut::<Vec3b>(y)?;
-        for (dst, src) in row
-            .iter_mut()
-            .zip(&pixels[(y * w) as usize..((y + 1) * w) as usize])
-        {
-            *dst = Vec3b::from(*src);
-        }
+    RayCast {
+        w,
+        h,
+        pixels,
+        depth,
     }
+}
 
+/// Marine snow: `env.snow` lit particles between 0.3 and 3 m from the
+/// camera, drawn only where they are nearer than the surface behind them
+/// (`depth`), brighter the nearer they are (the lamp is at the camera).
+/// Draws from its own RNG, seeded from `env.seed`: x, y and range for
+/// every particle, then its size only for a particle not hidden.
+fn add_marine_snow(img: &mut Mat, depth: &[f64], camera: &Camera, env: &Environment) -> Result<()> {
+    let (w, h) = (img.cols(), img.rows());
     let mut rng = Rng::new(env.seed ^ 0xABCD);
-    // Marine snow: lit particles between the camera and the scene.
     for _ in 0..env.snow {
         let (x, y) = (rng.range(0.0, w as f64), rng.range(0.0, h as f64));
         let dist = rng.range(0.3, 3.0);
@@ -525,51 +607,73 @@ pub fn render(
         let radius = (rng.range(0.0006, 0.0025) * camera.f / dist).clamp(1.0, 6.0);
         let b = (env.light_power * 0.02 / (dist * dist)).min(0.9) * env.exposure * 255.0;
         let c = Scalar::new(b * 0.9, b, b * 0.95, 0.0);
-        // Particles are faint and soft: add light rather than paint over.
-        let centre = CvPoint::new(x as i32, y as i32);
-        let r = radius.ceil() as i32;
-        let roi_rect = core::Rect::new(
-            (centre.x - r).max(0),
-            (centre.y - r).max(0),
-            2 * r + 1,
-            2 * r + 1,
-        ) & core::Rect::new(0, 0, w, h);
-        if roi_rect.width <= 0 || roi_rect.height <= 0 {
-            continue;
-        }
-        let mut dot = Mat::new_rows_cols_with_default(
-            roi_rect.height,
-            roi_rect.width,
-            core::CV_8UC3,
-            Scalar::all(0.0),
-        )?;
-        imgproc::circle(
-            &mut dot,
-            CvPoint::new(centre.x - roi_rect.x, centre.y - roi_rect.y),
-            radius as i32,
-            c,
-            -1,
-            imgproc::LINE_AA,
-            0,
-        )?;
-        let mut roi = Mat::roi_mut(&mut img, roi_rect)?;
-        let mut sum = Mat::default();
-        core::add_def(&roi, &dot, &mut sum)?;
-        sum.copy_to(&mut roi)?;
+        add_particle(img, CvPoint::new(x as i32, y as i32), radius, c)?;
     }
+    Ok(())
+}
+
+/// Adds one soft disc of light to `img`: particles are faint and lit
+/// from the camera, so they add light rather than paint over. The disc is
+/// drawn on a black patch the size of its box and added (saturating) to
+/// the frame there; a disc wholly outside the frame adds nothing.
+fn add_particle(img: &mut Mat, centre: CvPoint, radius: f64, colour: Scalar) -> Result<()> {
+    let (w, h) = (img.cols(), img.rows());
+    let r = radius.ceil() as i32;
+    let roi_rect = core::Rect::new(
+        (centre.x - r).max(0),
+        (centre.y - r).max(0),
+        2 * r + 1,
+        2 * r + 1,
+    ) & core::Rect::new(0, 0, w, h);
+    if roi_rect.width <= 0 || roi_rect.height <= 0 {
+        return Ok(());
+    }
+    let mut dot = Mat::new_rows_cols_with_default(
+        roi_rect.height,
+        roi_rect.width,
+        core::CV_8UC3,
+        Scalar::all(0.0),
+    )?;
+    imgproc::circle(
+        &mut dot,
+        CvPoint::new(centre.x - roi_rect.x, centre.y - roi_rect.y),
+        radius as i32,
+        colour,
+        -1,
+        imgproc::LINE_AA,
+        0,
+    )?;
+    let mut roi = Mat::roi_mut(img, roi_rect)?;
+    let mut sum = Mat::default();
+    core::add_def(&roi, &dot, &mut sum)?;
+    sum.copy_to(&mut roi)?;
+    Ok(())
+}
+
+/// The lens and the water's forward scatter: a Gaussian blur of
+/// `env.blur_sigma` px (none below 0.05 px, where it would round away).
+fn blur_optics(img: &mut Mat, env: &Environment) -> Result<()> {
     if env.blur_sigma > 0.05 {
         let mut b = Mat::default();
         imgproc::gaussian_blur(
-            &img,
+            img,
             &mut b,
             Size::new(0, 0),
             env.blur_sigma,
             0.0,
             core::BORDER_REFLECT,
         )?;
-        img = b;
+        *img = b;
     }
+    Ok(())
+}
+
+/// Gaussian sensor noise of `env.noise_sigma` grey levels from OpenCV's
+/// RNG, seeded from `env.seed`. It is added in 16-bit signed so that
+/// negative noise darkens instead of wrapping; the sum saturates to 8 bits.
+fn add_sensor_noise(img: &mut Mat, env: &Environment) -> Result<()> {
     if env.noise_sigma > 0.0 {
+        let (w, h) = (img.cols(), img.rows());
         let mut noise = Mat::new_rows_cols_with_default(h, w, core::CV_16SC3, Scalar::all(0.0))?;
         core::set_rng_seed((env.seed & 0x7fff_ffff) as i32)?;
         core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(env.noise_sigma))?;
@@ -577,11 +681,18 @@ pub fn render(
         img.convert_to(&mut wide, core::CV_16SC3, 1.0, 0.0)?;
         let mut sum = Mat::default();
         core::add_def(&wide, &noise, &mut sum)?;
-        sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0)?;
+        sum.convert_to(img, core::CV_8UC3, 1.0, 0.0)?;
     }
-    for line in overlay_lines(env, h)? {
+    Ok(())
+}
+
+/// The overlay text burned in last, as a ROV's video overlay is: it is
+/// not blurred or noised. The same lines ([`overlay_lines`]) give the
+/// boxes that hide labels in the truth.
+fn draw_overlay(img: &mut Mat, env: &Environment) -> Result<()> {
+    for line in overlay_lines(env, img.rows())? {
         imgproc::put_text(
-            &mut img,
+            img,
             &line.text,
             line.origin,
             imgproc::FONT_HERSHEY_SIMPLEX,
@@ -592,8 +703,7 @@ pub fn render(
             false,
         )?;
     }
-    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env)?;
-    Ok((img, truth))
+    Ok(())
 }
 
 /// One line of the white overlay text burned into the frame.
