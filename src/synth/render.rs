@@ -791,6 +791,8 @@ fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {
     camera.project(fr.to_vehicle(p))
 }
 
+/// The frame's truth: the reference side ([`reference_side`]) and the
+/// label boxes, split into visible and faint ([`label_truth`]).
 fn ground_truth(
     camera: &Camera,
     hfov_deg: f64,
@@ -816,6 +818,40 @@ fn ground_truth(
     };
     let Some(m) = module else { return Ok(truth) };
     let overlay = overlay_lines(env, camera.height as i32)?;
+    if let Some(side) = reference_side(camera, fr, m) {
+        truth.psi_deg = side.psi.to_degrees();
+        truth.lateral_m = side.lateral;
+        truth.structure_visible = true;
+        truth.side = side.name;
+    }
+    for plate in &m.labels {
+        match label_truth(camera, fr, env, &overlay, plate) {
+            Some((bbox, true)) => truth.labels.push(bbox),
+            Some((bbox, false)) => truth.faint_labels.push(bbox),
+            None => {}
+        }
+    }
+    Ok(truth)
+}
+
+/// One side of the module as a candidate reference: its name, the
+/// heading relative to square on to it (rad), the lateral offset of its
+/// top edge's midpoint (m), and how far its top edge in the image is from
+/// the horizontal (rad, 0..pi/2).
+#[derive(Clone, Copy, Debug)]
+struct SideView {
+    name: &'static str,
+    psi: f64,
+    lateral: f64,
+    tilt: f64,
+}
+
+/// SPEC: the reference is, of the camera-facing sides whose top edge
+/// shows (at least a tenth of the frame width of it inside the frame),
+/// the one whose edge is closest to the image horizontal, and psi is
+/// relative to that side. On a tie the first side in the order front,
+/// right, back, left wins.
+fn reference_side(camera: &Camera, fr: &Frame, m: &Module) -> Option<SideView> {
     let [w, d, _] = m.size;
     // Sides: outward normal, top-edge ends (a, b).
     let sides: [(&'static str, [f64; 2], [f64; 2], [f64; 2]); 4] = [
@@ -824,103 +860,132 @@ fn ground_truth(
         ("back", [0.0, 1.0], [w / 2.0, d], [-w / 2.0, d]),
         ("left", [-1.0, 0.0], [-w / 2.0, d], [-w / 2.0, 0.0]),
     ];
+    let mut best: Option<SideView> = None;
+    for (name, n, e0, e1) in sides {
+        let Some(view) = side_view(camera, fr, name, n, e0, e1) else {
+            continue;
+        };
+        if best.map_or(true, |bst| view.tilt < bst.tilt) {
+            best = Some(view);
+        }
+    }
+    best
+}
+
+/// The side with outward normal `n` and top edge `e0`-`e1` (module frame,
+/// a and b) as seen from the camera, or None when it faces away or too
+/// little of its top edge is in the frame.
+fn side_view(
+    camera: &Camera,
+    fr: &Frame,
+    name: &'static str,
+    n: [f64; 2],
+    e0: [f64; 2],
+    e1: [f64; 2],
+) -> Option<SideView> {
+    let mid = [(e0[0] + e1[0]) / 2.0, (e0[1] + e1[1]) / 2.0];
+    let to_cam = [fr.cam[0] - mid[0], fr.cam[1] - mid[1]];
+    if n[0] * to_cam[0] + n[1] * to_cam[1] <= 0.0 {
+        return None;
+    }
+    let a = project(camera, fr, [e0[0], e0[1], 0.0]);
+    let b = project(camera, fr, [e1[0], e1[1], 0.0]);
+    let px_len = match (a, b) {
+        (Some(a), Some(b)) => {
+            (a.x - b.x).hypot(a.y - b.y) * edge_inside(camera, fr, e0, e1) as f64 / 41.0
+        }
+        _ => 0.0,
+    };
+    if px_len < 0.1 * camera.width {
+        return None;
+    }
     let forward = [fr.psi.sin(), fr.psi.cos()];
     let right = [fr.psi.cos(), -fr.psi.sin()];
     let heading = forward[0].atan2(forward[1]);
-    let wrap = |x: f64| {
-        let mut x = x;
-        while x > std::f64::consts::PI {
-            x -= std::f64::consts::TAU;
-        }
-        while x <= -std::f64::consts::PI {
-            x += std::f64::consts::TAU;
-        }
-        x
-    };
-    let mut best: Option<(f64, &'static str, f64, f64)> = None;
-    for (name, n, e0, e1) in sides {
-        let mid = [(e0[0] + e1[0]) / 2.0, (e0[1] + e1[1]) / 2.0];
-        let to_cam = [fr.cam[0] - mid[0], fr.cam[1] - mid[1]];
-        if n[0] * to_cam[0] + n[1] * to_cam[1] <= 0.0 {
-            continue;
-        }
-        // Visible length of the edge inside the frame.
-        let inside = (0..=40)
-            .filter(|i| {
-                let t = *i as f64 / 40.0;
-                let p = [
-                    e0[0] + t * (e1[0] - e0[0]),
-                    e0[1] + t * (e1[1] - e0[1]),
-                    0.0,
-                ];
-                project(camera, fr, p).is_some_and(|q| {
-                    q.x >= 0.0 && q.x < camera.width && q.y >= 0.0 && q.y < camera.height
-                })
-            })
-            .count();
-        let a = project(camera, fr, [e0[0], e0[1], 0.0]);
-        let b = project(camera, fr, [e1[0], e1[1], 0.0]);
-        let px_len = match (a, b) {
-            (Some(a), Some(b)) => (a.x - b.x).hypot(a.y - b.y) * inside as f64 / 41.0,
-            _ => 0.0,
-        };
-        if px_len < 0.1 * camera.width {
-            continue;
-        }
-        let square = (-n[0]).atan2(-n[1]);
-        let psi = wrap(heading - square);
-        let lateral = (mid[0] - fr.cam[0]) * right[0] + (mid[1] - fr.cam[1]) * right[1];
-        // SPEC: the reference is the top edge closest to the image
-        // horizontal, and psi is relative to its side.
-        let (a, b) = (a.unwrap(), b.unwrap());
-        let tilt = (b.y - a.y).atan2(b.x - a.x).abs();
-        let tilt = tilt.min(std::f64::consts::PI - tilt);
-        if best.map_or(true, |bst| tilt < bst.3) {
-            best = Some((psi, name, lateral, tilt));
-        }
-    }
-    if let Some((psi, name, lateral, _)) = best {
-        truth.psi_deg = psi.to_degrees();
-        truth.lateral_m = lateral;
-        truth.structure_visible = true;
-        truth.side = name;
-    }
-    for plate in &m.labels {
-        let corners = [
-            (plate.a0, plate.b0),
-            (plate.a1, plate.b0),
-            (plate.a1, plate.b1),
-            (plate.a0, plate.b1),
-        ];
-        let pts: Option<Vec<Point>> = corners
-            .iter()
-            .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
-            .collect();
-        let Some(pts) = pts else { continue };
-        let ((x0, y0, x1, y1), clipped) = bounding_box(&pts, camera.width, camera.height);
-        let full = (x1 - x0) * (y1 - y0);
-        let Some((cx0, cy0, cx1, cy1)) = clipped else {
-            continue;
-        };
-        if (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full {
-            let bbox = [
-                cx0.round() as i32,
-                cy0.round() as i32,
-                (cx1 - cx0).round() as i32,
-                (cy1 - cy0).round() as i32,
+    let square = (-n[0]).atan2(-n[1]);
+    let psi = wrap_pi(heading - square);
+    let lateral = (mid[0] - fr.cam[0]) * right[0] + (mid[1] - fr.cam[1]) * right[1];
+    let (a, b) = (a.unwrap(), b.unwrap());
+    let tilt = (b.y - a.y).atan2(b.x - a.x).abs();
+    let tilt = tilt.min(std::f64::consts::PI - tilt);
+    Some(SideView {
+        name,
+        psi,
+        lateral,
+        tilt,
+    })
+}
+
+/// How many of 41 evenly spaced points along the top edge `e0`-`e1`
+/// project inside the frame: the fraction of the edge that shows.
+fn edge_inside(camera: &Camera, fr: &Frame, e0: [f64; 2], e1: [f64; 2]) -> usize {
+    (0..=40)
+        .filter(|i| {
+            let t = *i as f64 / 40.0;
+            let p = [
+                e0[0] + t * (e1[0] - e0[0]),
+                e0[1] + t * (e1[1] - e0[1]),
+                0.0,
             ];
-            let contrast = text_contrast(camera, fr, env, plate);
-            let box_rect = core::Rect::new(bbox[0], bbox[1], bbox[2], bbox[3]);
-            let covered: i32 = overlay.iter().map(|l| (l.rect & box_rect).area()).sum();
-            let hidden = covered as f64 >= HIDDEN_UNDER_OVERLAY * box_rect.area() as f64;
-            if contrast >= VISIBLE_TEXT_CONTRAST && !hidden {
-                truth.labels.push(bbox);
-            } else {
-                truth.faint_labels.push(bbox);
-            }
-        }
+            project(camera, fr, p).is_some_and(|q| {
+                q.x >= 0.0 && q.x < camera.width && q.y >= 0.0 && q.y < camera.height
+            })
+        })
+        .count()
+}
+
+/// An angle wrapped to (-pi, pi].
+fn wrap_pi(x: f64) -> f64 {
+    let mut x = x;
+    while x > std::f64::consts::PI {
+        x -= std::f64::consts::TAU;
     }
-    Ok(truth)
+    while x <= -std::f64::consts::PI {
+        x += std::f64::consts::TAU;
+    }
+    x
+}
+
+/// A label plate's box `[x, y, w, h]` in the frame, and whether it is
+/// visible (its text stands at least [`VISIBLE_TEXT_CONTRAST`] above the
+/// plate and it is not hidden under the overlay). None when a corner does
+/// not project or less than half the box is in the frame: such a label is
+/// neither to find nor a false detection.
+fn label_truth(
+    camera: &Camera,
+    fr: &Frame,
+    env: &Environment,
+    overlay: &[OverlayLine],
+    plate: &LabelPlate,
+) -> Option<([i32; 4], bool)> {
+    let corners = [
+        (plate.a0, plate.b0),
+        (plate.a1, plate.b0),
+        (plate.a1, plate.b1),
+        (plate.a0, plate.b1),
+    ];
+    let pts: Option<Vec<Point>> = corners
+        .iter()
+        .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
+        .collect();
+    let ((x0, y0, x1, y1), clipped) = bounding_box(&pts?, camera.width, camera.height);
+    let full = (x1 - x0) * (y1 - y0);
+    let (cx0, cy0, cx1, cy1) = clipped?;
+    let mostly_inside = (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full;
+    if !mostly_inside {
+        return None;
+    }
+    let bbox = [
+        cx0.round() as i32,
+        cy0.round() as i32,
+        (cx1 - cx0).round() as i32,
+        (cy1 - cy0).round() as i32,
+    ];
+    let contrast = text_contrast(camera, fr, env, plate);
+    let box_rect = core::Rect::new(bbox[0], bbox[1], bbox[2], bbox[3]);
+    let covered: i32 = overlay.iter().map(|l| (l.rect & box_rect).area()).sum();
+    let hidden = covered as f64 >= HIDDEN_UNDER_OVERLAY * box_rect.area() as f64;
+    Some((bbox, contrast >= VISIBLE_TEXT_CONTRAST && !hidden))
 }
 
 #[cfg(test)]
