@@ -77,7 +77,15 @@ fn label_text(rng: &mut Rng) -> String {
     format!("{}{n}{suffix}", rng.pick(&WORDS))
 }
 
+/// A keep-out rectangle on the top plate, (a0, b0, a1, b1): labels and
+/// valves are placed so that they do not overlap.
+type Taken = (f64, f64, f64, f64);
+
 /// A module with randomised size, colours, valves, labels and clutter.
+///
+/// The draws from `rng` go in a fixed order (size, beam, plate and face
+/// colours, then [`random_labels`], [`random_valves`], [`random_clutter`],
+/// sediment, seed): a seed gives the same module, so keep the order.
 pub fn random_module(rng: &mut Rng) -> Result<Module> {
     let w = rng.range(3.0, 5.0);
     let d = rng.range(2.5, 4.0);
@@ -92,8 +100,38 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
     let plate_colour = [g * rng.range(0.95, 1.1), g, g * rng.range(0.95, 1.1)];
     let f = rng.range(0.32, 0.5);
     let face_colour = [f * rng.range(0.95, 1.15), f, f * rng.range(0.85, 1.0)];
+    let mut taken: Vec<Taken> = Vec::new();
+    let labels = random_labels(rng, [w, d], beam_width, &mut taken)?;
+    let valves = random_valves(rng, [w, d], &mut taken);
+    let clutter = random_clutter(rng, [w, d, h]);
+    Ok(Module {
+        size: [w, d, h],
+        beam_width,
+        beam_colour,
+        plate_colour,
+        face_colour,
+        valves,
+        labels,
+        clutter,
+        sediment: if rng.unit() < 0.5 {
+            rng.range(0.05, 0.35)
+        } else {
+            0.0
+        },
+        seed: rng.next_u64(),
+    })
+}
+
+/// One to three label plates on the top plate, inside the beams, at least
+/// 0.12 m apart (four tries per label; a label that would overlap one
+/// already placed is dropped). Yellow on six in ten, else white.
+fn random_labels(
+    rng: &mut Rng,
+    [w, d]: [f64; 2],
+    beam_width: f64,
+    taken: &mut Vec<Taken>,
+) -> Result<Vec<LabelPlate>> {
     let mut labels = Vec::new();
-    let mut taken: Vec<(f64, f64, f64, f64)> = Vec::new();
     let n_labels = 1 + (rng.unit() * 3.0) as usize;
     for _ in 0..n_labels * 4 {
         if labels.len() >= n_labels {
@@ -133,6 +171,12 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
             bg,
         )?);
     }
+    Ok(labels)
+}
+
+/// Up to four valve handles `(a, b, radius)` on the top plate, clear of
+/// the labels and of each other (twelve tries).
+fn random_valves(rng: &mut Rng, [w, d]: [f64; 2], taken: &mut Vec<Taken>) -> Vec<(f64, f64, f64)> {
     let mut valves = Vec::new();
     for _ in 0..12 {
         if valves.len() >= 4 {
@@ -152,17 +196,24 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
         taken.push((a - r, b - r, a + r, b + r));
         valves.push((a, b, r));
     }
+    valves
+}
+
+/// Two to six dark shapes on the front and side faces: horizontal pipes
+/// (lines parallel to the top edge, lower down, that must not be taken for
+/// it) and upright brackets.
+fn random_clutter(rng: &mut Rng, [w, d, h]: [f64; 3]) -> Vec<Clutter> {
     let mut clutter = Vec::new();
     for _ in 0..(2 + (rng.unit() * 5.0) as usize) {
         let face = *rng.pick(&[Face::Front, Face::Front, Face::Left, Face::Right]);
         let span = if face == Face::Front { w } else { d };
+        // Side faces run u in [0, d]; the front face runs a in [-w/2, w/2].
+        let shift = if face == Face::Front { 0.0 } else { span / 2.0 };
         let dark = rng.range(0.06, 0.2);
         let colour = [dark, dark * 1.05, dark];
         if rng.unit() < 0.5 {
-            // A horizontal pipe: a line parallel to the top edge, lower down.
             let v = rng.range(-h + 0.3, -0.5);
-            let u0 =
-                rng.range(-span / 2.0, 0.0) + if face == Face::Front { 0.0 } else { span / 2.0 };
+            let u0 = rng.range(-span / 2.0, 0.0) + shift;
             let len = rng.range(0.3, 0.9) * span;
             clutter.push(Clutter {
                 face,
@@ -173,8 +224,7 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
                 colour,
             });
         } else {
-            let u = rng.range(-span / 2.0 + 0.2, span / 2.0 - 0.2)
-                + if face == Face::Front { 0.0 } else { span / 2.0 };
+            let u = rng.range(-span / 2.0 + 0.2, span / 2.0 - 0.2) + shift;
             let width = rng.range(0.08, 0.3);
             clutter.push(Clutter {
                 face,
@@ -186,22 +236,7 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
             });
         }
     }
-    Ok(Module {
-        size: [w, d, h],
-        beam_width,
-        beam_colour,
-        plate_colour,
-        face_colour,
-        valves,
-        labels,
-        clutter,
-        sediment: if rng.unit() < 0.5 {
-            rng.range(0.05, 0.35)
-        } else {
-            0.0
-        },
-        seed: rng.next_u64(),
-    })
+    clutter
 }
 
 pub fn random_environment(rng: &mut Rng, scenario: Scenario) -> Environment {
@@ -282,6 +317,44 @@ pub fn pose_from(ca: f64, cb: f64, psi_deg: f64, camera_height_m: f64) -> Pose {
     }
 }
 
+/// Where a camera path starts from: its length `n`, stand-off (m) and
+/// camera height (m), drawn once per clip before the scenario's own draws.
+struct PathStart {
+    n: usize,
+    standoff: f64,
+    height: f64,
+}
+
+impl PathStart {
+    /// Progress along the path of frame `i`, 0 to 1 (0.5 for a single frame).
+    fn t(&self, i: usize) -> f64 {
+        if self.n > 1 {
+            i as f64 / (self.n - 1) as f64
+        } else {
+            0.5
+        }
+    }
+
+    /// `n` poses at this stand-off and height, heading and lateral offset
+    /// from `f(t)`.
+    fn sweep(&self, f: impl Fn(f64) -> (f64, f64)) -> Vec<Pose> {
+        (0..self.n)
+            .map(|i| {
+                let (psi_deg, lateral_m) = f(self.t(i));
+                Pose {
+                    psi_deg,
+                    lateral_m,
+                    standoff_m: self.standoff,
+                    camera_height_m: self.height,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The scenario's camera path and per-frame exposure factors (1 but for
+/// `label_closeup`). One function per scenario; each draws from `rng` in a
+/// fixed order, which is part of the clip a seed gives.
 fn trajectory(
     scenario: Scenario,
     n: usize,
@@ -290,102 +363,97 @@ fn trajectory(
 ) -> (Vec<Pose>, Vec<f64>) {
     let standoff = rng.range(2.0, 3.5);
     let height = (standoff * rng.range(0.8, 1.2)).clamp(1.6, 3.6);
-    let t = |i: usize| {
-        if n > 1 {
-            i as f64 / (n - 1) as f64
-        } else {
-            0.5
-        }
+    let start = PathStart {
+        n,
+        standoff,
+        height,
     };
-    let mut poses = Vec::with_capacity(n);
-    let mut exposures = vec![1.0; n];
-    match scenario {
-        Scenario::RotationSweep => {
-            let (from, to) = if rng.unit() < 0.5 {
-                (-35.0, 35.0)
-            } else {
-                (35.0, -35.0)
-            };
-            let lateral = rng.range(-0.2, 0.2);
-            for i in 0..n {
-                poses.push(Pose {
-                    psi_deg: from + (to - from) * t(i),
-                    lateral_m: lateral,
-                    standoff_m: standoff,
-                    camera_height_m: height,
-                });
-            }
-        }
-        Scenario::LateralSweep => {
-            let psi = rng.range(-0.8, 0.8);
-            let (from, to) = if rng.unit() < 0.5 {
-                (-1.5, 1.5)
-            } else {
-                (1.5, -1.5)
-            };
-            for i in 0..n {
-                poses.push(Pose {
-                    psi_deg: psi,
-                    lateral_m: from + (to - from) * t(i),
-                    standoff_m: standoff,
-                    camera_height_m: height,
-                });
-            }
-        }
-        Scenario::CornerOrbit => {
-            let w = module.map_or(4.0, |m| m.size[0]);
-            let radius = standoff + 0.5;
-            for i in 0..n {
-                // From in front of the front face round the front-right corner.
-                let phi = (-60.0 + 120.0 * t(i)).to_radians();
-                let (ca, cb) = (w / 2.0 + radius * phi.sin(), -radius * phi.cos());
-                // Look at the corner: heading from the camera to (w/2, 0).
-                let heading = (w / 2.0 - ca).atan2(-cb).to_degrees();
-                poses.push(pose_from(ca, cb, heading, height));
-            }
-        }
-        Scenario::RandomWalk => {
-            let (mut psi, mut lat, mut sto) =
-                (rng.range(-30.0, 30.0), rng.range(-1.2, 1.2), standoff);
-            for _ in 0..n {
-                psi = (psi + 1.6 * rng.normal()).clamp(-35.0, 35.0);
-                lat = (lat + 0.06 * rng.normal()).clamp(-1.5, 1.5);
-                sto = (sto + 0.04 * rng.normal()).clamp(2.0, 3.5);
-                poses.push(Pose {
-                    psi_deg: psi,
-                    lateral_m: lat,
-                    standoff_m: sto,
-                    camera_height_m: (sto * 1.0).clamp(1.6, 3.6),
-                });
-            }
-        }
-        Scenario::LabelCloseup => {
-            let sto = rng.range(1.2, 1.8);
-            let psi = rng.range(-8.0, 8.0);
-            let lateral = rng.range(-0.3, 0.3);
-            for i in 0..n {
-                poses.push(Pose {
-                    psi_deg: psi,
-                    lateral_m: lateral,
-                    standoff_m: sto,
-                    camera_height_m: sto * 1.1,
-                });
-                // Dark to overexposed.
-                exposures[i] = 0.25 * (10.0f64).powf(t(i));
-            }
-        }
-        Scenario::OpenWater => {
-            for i in 0..n {
-                poses.push(Pose {
-                    psi_deg: 40.0 * (t(i) - 0.5),
-                    lateral_m: 0.0,
-                    standoff_m: standoff,
-                    camera_height_m: height,
-                });
-            }
-        }
+    let poses = match scenario {
+        Scenario::RotationSweep => rotation_sweep(&start, rng),
+        Scenario::LateralSweep => lateral_sweep(&start, rng),
+        Scenario::CornerOrbit => corner_orbit(&start, module),
+        Scenario::RandomWalk => random_walk(&start, rng),
+        Scenario::LabelCloseup => return label_closeup(&start, rng),
+        Scenario::OpenWater => start.sweep(|t| (40.0 * (t - 0.5), 0.0)),
+    };
+    (poses, vec![1.0; n])
+}
+
+/// Heading swept from -35 to 35 degrees (or back), nearly centred.
+fn rotation_sweep(start: &PathStart, rng: &mut Rng) -> Vec<Pose> {
+    let (from, to) = if rng.unit() < 0.5 {
+        (-35.0, 35.0)
+    } else {
+        (35.0, -35.0)
+    };
+    let lateral = rng.range(-0.2, 0.2);
+    start.sweep(|t| (from + (to - from) * t, lateral))
+}
+
+/// Lateral offset swept from -1.5 to 1.5 m (or back), nearly square on.
+fn lateral_sweep(start: &PathStart, rng: &mut Rng) -> Vec<Pose> {
+    let psi = rng.range(-0.8, 0.8);
+    let (from, to) = if rng.unit() < 0.5 {
+        (-1.5, 1.5)
+    } else {
+        (1.5, -1.5)
+    };
+    start.sweep(|t| (psi, from + (to - from) * t))
+}
+
+/// From in front of the front face round the front-right corner, always
+/// looking at the corner, so the reference side changes on the way.
+fn corner_orbit(start: &PathStart, module: Option<&Module>) -> Vec<Pose> {
+    let w = module.map_or(4.0, |m| m.size[0]);
+    let radius = start.standoff + 0.5;
+    (0..start.n)
+        .map(|i| {
+            let phi = (-60.0 + 120.0 * start.t(i)).to_radians();
+            let (ca, cb) = (w / 2.0 + radius * phi.sin(), -radius * phi.cos());
+            // Look at the corner: heading from the camera to (w/2, 0).
+            let heading = (w / 2.0 - ca).atan2(-cb).to_degrees();
+            pose_from(ca, cb, heading, start.height)
+        })
+        .collect()
+}
+
+/// A random walk in heading, lateral offset and stand-off, clamped to the
+/// ranges the tool is specified for; the camera height follows the
+/// stand-off.
+fn random_walk(start: &PathStart, rng: &mut Rng) -> Vec<Pose> {
+    let (mut psi, mut lat, mut sto) =
+        (rng.range(-30.0, 30.0), rng.range(-1.2, 1.2), start.standoff);
+    let mut poses = Vec::with_capacity(start.n);
+    for _ in 0..start.n {
+        psi = (psi + 1.6 * rng.normal()).clamp(-35.0, 35.0);
+        lat = (lat + 0.06 * rng.normal()).clamp(-1.5, 1.5);
+        sto = (sto + 0.04 * rng.normal()).clamp(2.0, 3.5);
+        poses.push(Pose {
+            psi_deg: psi,
+            lateral_m: lat,
+            standoff_m: sto,
+            camera_height_m: (sto * 1.0).clamp(1.6, 3.6),
+        });
     }
-    (poses, exposures)
+    poses
+}
+
+/// Close over the labels at a fixed pose, the exposure rising from dark
+/// (0.25) to overexposed (2.5): the label stage's light range.
+fn label_closeup(start: &PathStart, rng: &mut Rng) -> (Vec<Pose>, Vec<f64>) {
+    let sto = rng.range(1.2, 1.8);
+    let psi = rng.range(-8.0, 8.0);
+    let lateral = rng.range(-0.3, 0.3);
+    let pose = Pose {
+        psi_deg: psi,
+        lateral_m: lateral,
+        standoff_m: sto,
+        camera_height_m: sto * 1.1,
+    };
+    let exposures = (0..start.n)
+        .map(|i| 0.25 * (10.0f64).powf(start.t(i)))
+        .collect();
+    (vec![pose; start.n], exposures)
 }
 
 pub fn make_clip(scenario: Scenario, spec: ClipSpec, seed: u64) -> Result<Clip> {
