@@ -26,9 +26,10 @@ pub fn synth(args: &SynthArgs) -> Result<i32> {
                 })
                 .collect::<Result<_>>()?
         };
-    if !(args.hfov_deg > 0.0 && args.hfov_deg < 180.0)
-        || !(args.tilt_deg > 0.0 && args.tilt_deg < 90.0)
-    {
+    // Written so that NaN fails the check too.
+    let angles_ok =
+        args.hfov_deg > 0.0 && args.hfov_deg < 180.0 && args.tilt_deg > 0.0 && args.tilt_deg < 90.0;
+    if !angles_ok {
         return Err(usage_error(
             "--hfov-deg must be in (0, 180) and --tilt-deg in (0, 90)",
         ));

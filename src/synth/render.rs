@@ -561,7 +561,7 @@ fn ray_cast(scene: &Scene) -> RayCast {
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .clamp(1, 8);
-    let rows_per = ((h as usize) + workers - 1) / workers;
+    let rows_per = (h as usize).div_ceil(workers);
     std::thread::scope(|scope| {
         for (k, (pix, dep)) in pixels
             .chunks_mut(rows_per * w as usize)
@@ -853,36 +853,48 @@ struct SideView {
 /// right, back, left wins.
 fn reference_side(camera: &Camera, fr: &Frame, m: &Module) -> Option<SideView> {
     let [w, d, _] = m.size;
-    // Sides: outward normal, top-edge ends (a, b).
-    let sides: [(&'static str, [f64; 2], [f64; 2], [f64; 2]); 4] = [
-        ("front", [0.0, -1.0], [-w / 2.0, 0.0], [w / 2.0, 0.0]),
-        ("right", [1.0, 0.0], [w / 2.0, 0.0], [w / 2.0, d]),
-        ("back", [0.0, 1.0], [w / 2.0, d], [-w / 2.0, d]),
-        ("left", [-1.0, 0.0], [-w / 2.0, d], [-w / 2.0, 0.0]),
+    let side = |name, normal, e0, e1| SideEdge {
+        name,
+        normal,
+        e0,
+        e1,
+    };
+    let sides = [
+        side("front", [0.0, -1.0], [-w / 2.0, 0.0], [w / 2.0, 0.0]),
+        side("right", [1.0, 0.0], [w / 2.0, 0.0], [w / 2.0, d]),
+        side("back", [0.0, 1.0], [w / 2.0, d], [-w / 2.0, d]),
+        side("left", [-1.0, 0.0], [-w / 2.0, d], [-w / 2.0, 0.0]),
     ];
     let mut best: Option<SideView> = None;
-    for (name, n, e0, e1) in sides {
-        let Some(view) = side_view(camera, fr, name, n, e0, e1) else {
+    for edge in &sides {
+        let Some(view) = side_view(camera, fr, edge) else {
             continue;
         };
-        if best.map_or(true, |bst| view.tilt < bst.tilt) {
+        if best.is_none_or(|bst| view.tilt < bst.tilt) {
             best = Some(view);
         }
     }
     best
 }
 
-/// The side with outward normal `n` and top edge `e0`-`e1` (module frame,
-/// a and b) as seen from the camera, or None when it faces away or too
-/// little of its top edge is in the frame.
-fn side_view(
-    camera: &Camera,
-    fr: &Frame,
+/// A side of the module: its name, outward normal and top edge's ends,
+/// all in the module frame (a, b).
+struct SideEdge {
     name: &'static str,
-    n: [f64; 2],
+    normal: [f64; 2],
     e0: [f64; 2],
     e1: [f64; 2],
-) -> Option<SideView> {
+}
+
+/// A side as seen from the camera, or None when it faces away or too
+/// little of its top edge is in the frame.
+fn side_view(camera: &Camera, fr: &Frame, side: &SideEdge) -> Option<SideView> {
+    let SideEdge {
+        name,
+        normal: n,
+        e0,
+        e1,
+    } = *side;
     let mid = [(e0[0] + e1[0]) / 2.0, (e0[1] + e1[1]) / 2.0];
     let to_cam = [fr.cam[0] - mid[0], fr.cam[1] - mid[1]];
     if n[0] * to_cam[0] + n[1] * to_cam[1] <= 0.0 {
