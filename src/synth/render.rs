@@ -440,6 +440,14 @@ fn grey_of(px: [u8; 3]) -> f64 {
 }
 
 /// Renders one frame. `module = None` is open water.
+///
+/// The steps, in order: ray-cast every pixel ([`ray_cast`]), add marine
+/// snow in front of the surfaces hit ([`add_marine_snow`]), blur
+/// ([`blur_optics`]), add sensor noise ([`add_sensor_noise`]), burn in the
+/// overlay text ([`draw_overlay`]), and work out the ground truth. Each
+/// step's random draws come from its own seed, but the order of the steps
+/// is part of the output (snow is blurred and noised, the overlay is not):
+/// a seed gives the same frame, bit for bit.
 pub fn render(
     camera: &Camera,
     hfov_deg: f64,
@@ -448,71 +456,145 @@ pub fn render(
     module: Option<&Module>,
     env: &Environment,
 ) -> Result<(Mat, Truth)> {
-    let (w, h) = (camera.width as i32, camera.height as i32);
     let fr = Frame::new(pose);
-    let seabed_c = -module.map_or(3.0, |m| m.size[2]);
-    let axis = unit_ray(camera, Point::new(camera.cx, camera.cy));
+    let scene = Scene {
+        camera,
+        fr: &fr,
+        module,
+        env,
+        seabed_c: -module.map_or(3.0, |m| m.size[2]),
+        axis: unit_ray(camera, Point::new(camera.cx, camera.cy)),
+    };
+    let cast = ray_cast(&scene);
+    let mut img = cast.to_mat()?;
+    add_marine_snow(&mut img, &cast.depth, camera, env)?;
+    blur_optics(&mut img, env)?;
+    add_sensor_noise(&mut img, env)?;
+    draw_overlay(&mut img, env)?;
+    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env)?;
+    Ok((img, truth))
+}
+
+/// What every ray of a frame needs: the camera and its pose, the module
+/// (None: open water), the water, the seabed's height `seabed_c` (module
+/// frame) and the camera's view axis `axis` (vehicle frame), which the
+/// spotlight points along.
+struct Scene<'a> {
+    camera: &'a Camera,
+    fr: &'a Frame,
+    module: Option<&'a Module>,
+    env: &'a Environment,
+    seabed_c: f64,
+    axis: [f64; 3],
+}
+
+impl Scene<'_> {
+    /// The pixel at (x, y), sampled at its centre, and the range to the
+    /// surface it sees (infinite for open water).
+    fn shade(&self, x: i32, y: i32) -> ([u8; 3], f64) {
+        let (env, module) = (self.env, self.module);
+        let dv = unit_ray(self.camera, Point::new(x as f64 + 0.5, y as f64 + 0.5));
+        let dm = self.fr.dir_to_module(dv);
+        let (t, albedo, normal) = match intersect(self.fr.cam, dm, module, self.seabed_c) {
+            Hit::Module { t, normal, p } => (t, module_albedo(module.unwrap(), p, normal), normal),
+            Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
+            Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
+        };
+        let col = if t.is_finite() {
+            let lit = Lighting { t, dv, dm, normal };
+            lit.radiance(env, self.axis, albedo)
+        } else {
+            // Open water fades darker upward from the view axis.
+            let up = (dv[2] - self.axis[2]).clamp(-1.0, 1.0);
+            scale(env.backscatter, 0.95 - 0.35 * up)
+        };
+        (to_pixel(env, col), t)
+    }
+
+    /// Shades one image row into `row`, and the ranges of the surfaces hit
+    /// into `row_depth` (left as they are where a ray meets only water).
+    fn shade_row(&self, y: i32, row: &mut [[u8; 3]], row_depth: &mut [f64]) {
+        for (x, (px, d)) in row.iter_mut().zip(row_depth.iter_mut()).enumerate() {
+            let (pixel, t) = self.shade(x as i32, y);
+            *px = pixel;
+            if t.is_finite() {
+                *d = t;
+            }
+        }
+    }
+}
+
+/// The ray-cast frame, row-major: BGR pixels and the range each pixel's
+/// ray travelled (infinite for open water), which decides whether a snow
+/// particle is in front of the scene.
+struct RayCast {
+    w: i32,
+    h: i32,
+    pixels: Vec<[u8; 3]>,
+    depth: Vec<f64>,
+}
+
+impl RayCast {
+    fn to_mat(&self) -> Result<Mat> {
+        let (w, h) = (self.w, self.h);
+        let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0))?;
+        for y in 0..h {
+            let row = img.at_row_mut::<Vec3b>(y)?;
+            for (dst, src) in row
+                .iter_mut()
+                .zip(&self.pixels[(y * w) as usize..((y + 1) * w) as usize])
+            {
+                *dst = Vec3b::from(*src);
+            }
+        }
+        Ok(img)
+    }
+}
+
+/// Ray-casts every pixel. Rows are independent: they are split in bands
+/// over up to 8 threads; each pixel depends on its position alone, so the
+/// result does not depend on the number of threads.
+fn ray_cast(scene: &Scene) -> RayCast {
+    let (w, h) = (scene.camera.width as i32, scene.camera.height as i32);
     let mut pixels = vec![[0u8; 3]; (w * h) as usize];
     let mut depth = vec![f64::INFINITY; (w * h) as usize];
-    let shade_row = |y: i32, row: &mut [[u8; 3]], row_depth: &mut [f64]| {
-        for x in 0..w {
-            let dv = unit_ray(camera, Point::new(x as f64 + 0.5, y as f64 + 0.5));
-            let dm = fr.dir_to_module(dv);
-            let (t, albedo, normal) = match intersect(fr.cam, dm, module, seabed_c) {
-                Hit::Module { t, normal, p } => {
-                    (t, module_albedo(module.unwrap(), p, normal), normal)
-                }
-                Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
-                Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
-            };
-            let col = if t.is_finite() {
-                row_depth[x as usize] = t;
-                let lit = Lighting { t, dv, dm, normal };
-                lit.radiance(env, axis, albedo)
-            } else {
-                // Open water fades darker upward from the view axis.
-                let up = (dv[2] - axis[2]).clamp(-1.0, 1.0);
-                scale(env.backscatter, 0.95 - 0.35 * up)
-            };
-            row[x as usize] = to_pixel(env, col);
-        }
-    };
-    // Rows are independent: split them over the cores.
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .clamp(1, 8);
-    let rows_per = ((h as usize) + workers - 1) / workers;
+    let rows_per = (h as usize).div_ceil(workers);
     std::thread::scope(|scope| {
         for (k, (pix, dep)) in pixels
             .chunks_mut(rows_per * w as usize)
             .zip(depth.chunks_mut(rows_per * w as usize))
             .enumerate()
         {
-            let shade_row = &shade_row;
             scope.spawn(move || {
                 for (j, (row, row_depth)) in pix
                     .chunks_mut(w as usize)
                     .zip(dep.chunks_mut(w as usize))
                     .enumerate()
                 {
-                    shade_row((k * rows_per + j) as i32, row, row_depth);
+                    scene.shade_row((k * rows_per + j) as i32, row, row_depth);
                 }
             });
         }
     });
-    let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, Scalar::all(0.0))?;
-    for y in 0..h {
-        let row = img.at_row_mut::<Vec3b>(y)?;
-        for (dst, src) in row
-            .iter_mut()
-            .zip(&pixels[(y * w) as usize..((y + 1) * w) as usize])
-        {
-            *dst = Vec3b::from(*src);
-        }
+    RayCast {
+        w,
+        h,
+        pixels,
+        depth,
     }
+}
 
+/// Marine snow: `env.snow` lit particles between 0.3 and 3 m from the
+/// camera, drawn only where they are nearer than the surface behind them
+/// (`depth`), brighter the nearer they are (the lamp is at the camera).
+/// Draws from its own RNG, seeded from `env.seed`: x, y and range for
+/// every particle, then its size only for a particle not hidden.
+fn add_marine_snow(img: &mut Mat, depth: &[f64], camera: &Camera, env: &Environment) -> Result<()> {
+    let (w, h) = (img.cols(), img.rows());
     let mut rng = Rng::new(env.seed ^ 0xABCD);
-    // Marine snow: lit particles between the camera and the scene.
     for _ in 0..env.snow {
         let (x, y) = (rng.range(0.0, w as f64), rng.range(0.0, h as f64));
         let dist = rng.range(0.3, 3.0);
@@ -525,51 +607,73 @@ pub fn render(
         let radius = (rng.range(0.0006, 0.0025) * camera.f / dist).clamp(1.0, 6.0);
         let b = (env.light_power * 0.02 / (dist * dist)).min(0.9) * env.exposure * 255.0;
         let c = Scalar::new(b * 0.9, b, b * 0.95, 0.0);
-        // Particles are faint and soft: add light rather than paint over.
-        let centre = CvPoint::new(x as i32, y as i32);
-        let r = radius.ceil() as i32;
-        let roi_rect = core::Rect::new(
-            (centre.x - r).max(0),
-            (centre.y - r).max(0),
-            2 * r + 1,
-            2 * r + 1,
-        ) & core::Rect::new(0, 0, w, h);
-        if roi_rect.width <= 0 || roi_rect.height <= 0 {
-            continue;
-        }
-        let mut dot = Mat::new_rows_cols_with_default(
-            roi_rect.height,
-            roi_rect.width,
-            core::CV_8UC3,
-            Scalar::all(0.0),
-        )?;
-        imgproc::circle(
-            &mut dot,
-            CvPoint::new(centre.x - roi_rect.x, centre.y - roi_rect.y),
-            radius as i32,
-            c,
-            -1,
-            imgproc::LINE_AA,
-            0,
-        )?;
-        let mut roi = Mat::roi_mut(&mut img, roi_rect)?;
-        let mut sum = Mat::default();
-        core::add_def(&roi, &dot, &mut sum)?;
-        sum.copy_to(&mut roi)?;
+        add_particle(img, CvPoint::new(x as i32, y as i32), radius, c)?;
     }
+    Ok(())
+}
+
+/// Adds one soft disc of light to `img`: particles are faint and lit
+/// from the camera, so they add light rather than paint over. The disc is
+/// drawn on a black patch the size of its box and added (saturating) to
+/// the frame there; a disc wholly outside the frame adds nothing.
+fn add_particle(img: &mut Mat, centre: CvPoint, radius: f64, colour: Scalar) -> Result<()> {
+    let (w, h) = (img.cols(), img.rows());
+    let r = radius.ceil() as i32;
+    let roi_rect = core::Rect::new(
+        (centre.x - r).max(0),
+        (centre.y - r).max(0),
+        2 * r + 1,
+        2 * r + 1,
+    ) & core::Rect::new(0, 0, w, h);
+    if roi_rect.width <= 0 || roi_rect.height <= 0 {
+        return Ok(());
+    }
+    let mut dot = Mat::new_rows_cols_with_default(
+        roi_rect.height,
+        roi_rect.width,
+        core::CV_8UC3,
+        Scalar::all(0.0),
+    )?;
+    imgproc::circle(
+        &mut dot,
+        CvPoint::new(centre.x - roi_rect.x, centre.y - roi_rect.y),
+        radius as i32,
+        colour,
+        -1,
+        imgproc::LINE_AA,
+        0,
+    )?;
+    let mut roi = Mat::roi_mut(img, roi_rect)?;
+    let mut sum = Mat::default();
+    core::add_def(&roi, &dot, &mut sum)?;
+    sum.copy_to(&mut roi)?;
+    Ok(())
+}
+
+/// The lens and the water's forward scatter: a Gaussian blur of
+/// `env.blur_sigma` px (none below 0.05 px, where it would round away).
+fn blur_optics(img: &mut Mat, env: &Environment) -> Result<()> {
     if env.blur_sigma > 0.05 {
         let mut b = Mat::default();
         imgproc::gaussian_blur(
-            &img,
+            img,
             &mut b,
             Size::new(0, 0),
             env.blur_sigma,
             0.0,
             core::BORDER_REFLECT,
         )?;
-        img = b;
+        *img = b;
     }
+    Ok(())
+}
+
+/// Gaussian sensor noise of `env.noise_sigma` grey levels from OpenCV's
+/// RNG, seeded from `env.seed`. It is added in 16-bit signed so that
+/// negative noise darkens instead of wrapping; the sum saturates to 8 bits.
+fn add_sensor_noise(img: &mut Mat, env: &Environment) -> Result<()> {
     if env.noise_sigma > 0.0 {
+        let (w, h) = (img.cols(), img.rows());
         let mut noise = Mat::new_rows_cols_with_default(h, w, core::CV_16SC3, Scalar::all(0.0))?;
         core::set_rng_seed((env.seed & 0x7fff_ffff) as i32)?;
         core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(env.noise_sigma))?;
@@ -577,11 +681,18 @@ pub fn render(
         img.convert_to(&mut wide, core::CV_16SC3, 1.0, 0.0)?;
         let mut sum = Mat::default();
         core::add_def(&wide, &noise, &mut sum)?;
-        sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0)?;
+        sum.convert_to(img, core::CV_8UC3, 1.0, 0.0)?;
     }
-    for line in overlay_lines(env, h)? {
+    Ok(())
+}
+
+/// The overlay text burned in last, as a ROV's video overlay is: it is
+/// not blurred or noised. The same lines ([`overlay_lines`]) give the
+/// boxes that hide labels in the truth.
+fn draw_overlay(img: &mut Mat, env: &Environment) -> Result<()> {
+    for line in overlay_lines(env, img.rows())? {
         imgproc::put_text(
-            &mut img,
+            img,
             &line.text,
             line.origin,
             imgproc::FONT_HERSHEY_SIMPLEX,
@@ -592,8 +703,7 @@ pub fn render(
             false,
         )?;
     }
-    let truth = ground_truth(camera, hfov_deg, tilt_deg, pose, &fr, module, env)?;
-    Ok((img, truth))
+    Ok(())
 }
 
 /// One line of the white overlay text burned into the frame.
@@ -681,6 +791,8 @@ fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {
     camera.project(fr.to_vehicle(p))
 }
 
+/// The frame's truth: the reference side ([`reference_side`]) and the
+/// label boxes, split into visible and faint ([`label_truth`]).
 fn ground_truth(
     camera: &Camera,
     hfov_deg: f64,
@@ -706,111 +818,186 @@ fn ground_truth(
     };
     let Some(m) = module else { return Ok(truth) };
     let overlay = overlay_lines(env, camera.height as i32)?;
-    let [w, d, _] = m.size;
-    // Sides: outward normal, top-edge ends (a, b).
-    let sides: [(&'static str, [f64; 2], [f64; 2], [f64; 2]); 4] = [
-        ("front", [0.0, -1.0], [-w / 2.0, 0.0], [w / 2.0, 0.0]),
-        ("right", [1.0, 0.0], [w / 2.0, 0.0], [w / 2.0, d]),
-        ("back", [0.0, 1.0], [w / 2.0, d], [-w / 2.0, d]),
-        ("left", [-1.0, 0.0], [-w / 2.0, d], [-w / 2.0, 0.0]),
-    ];
-    let forward = [fr.psi.sin(), fr.psi.cos()];
-    let right = [fr.psi.cos(), -fr.psi.sin()];
-    let heading = forward[0].atan2(forward[1]);
-    let wrap = |x: f64| {
-        let mut x = x;
-        while x > std::f64::consts::PI {
-            x -= std::f64::consts::TAU;
-        }
-        while x <= -std::f64::consts::PI {
-            x += std::f64::consts::TAU;
-        }
-        x
-    };
-    let mut best: Option<(f64, &'static str, f64, f64)> = None;
-    for (name, n, e0, e1) in sides {
-        let mid = [(e0[0] + e1[0]) / 2.0, (e0[1] + e1[1]) / 2.0];
-        let to_cam = [fr.cam[0] - mid[0], fr.cam[1] - mid[1]];
-        if n[0] * to_cam[0] + n[1] * to_cam[1] <= 0.0 {
-            continue;
-        }
-        // Visible length of the edge inside the frame.
-        let inside = (0..=40)
-            .filter(|i| {
-                let t = *i as f64 / 40.0;
-                let p = [
-                    e0[0] + t * (e1[0] - e0[0]),
-                    e0[1] + t * (e1[1] - e0[1]),
-                    0.0,
-                ];
-                project(camera, fr, p).is_some_and(|q| {
-                    q.x >= 0.0 && q.x < camera.width && q.y >= 0.0 && q.y < camera.height
-                })
-            })
-            .count();
-        let a = project(camera, fr, [e0[0], e0[1], 0.0]);
-        let b = project(camera, fr, [e1[0], e1[1], 0.0]);
-        let px_len = match (a, b) {
-            (Some(a), Some(b)) => (a.x - b.x).hypot(a.y - b.y) * inside as f64 / 41.0,
-            _ => 0.0,
-        };
-        if px_len < 0.1 * camera.width {
-            continue;
-        }
-        let square = (-n[0]).atan2(-n[1]);
-        let psi = wrap(heading - square);
-        let lateral = (mid[0] - fr.cam[0]) * right[0] + (mid[1] - fr.cam[1]) * right[1];
-        // SPEC: the reference is the top edge closest to the image
-        // horizontal, and psi is relative to its side.
-        let (a, b) = (a.unwrap(), b.unwrap());
-        let tilt = (b.y - a.y).atan2(b.x - a.x).abs();
-        let tilt = tilt.min(std::f64::consts::PI - tilt);
-        if best.map_or(true, |bst| tilt < bst.3) {
-            best = Some((psi, name, lateral, tilt));
-        }
-    }
-    if let Some((psi, name, lateral, _)) = best {
-        truth.psi_deg = psi.to_degrees();
-        truth.lateral_m = lateral;
+    if let Some(side) = reference_side(camera, fr, m) {
+        truth.psi_deg = side.psi.to_degrees();
+        truth.lateral_m = side.lateral;
         truth.structure_visible = true;
-        truth.side = name;
+        truth.side = side.name;
     }
     for plate in &m.labels {
-        let corners = [
-            (plate.a0, plate.b0),
-            (plate.a1, plate.b0),
-            (plate.a1, plate.b1),
-            (plate.a0, plate.b1),
-        ];
-        let pts: Option<Vec<Point>> = corners
-            .iter()
-            .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
-            .collect();
-        let Some(pts) = pts else { continue };
-        let ((x0, y0, x1, y1), clipped) = bounding_box(&pts, camera.width, camera.height);
-        let full = (x1 - x0) * (y1 - y0);
-        let Some((cx0, cy0, cx1, cy1)) = clipped else {
-            continue;
-        };
-        if (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full {
-            let bbox = [
-                cx0.round() as i32,
-                cy0.round() as i32,
-                (cx1 - cx0).round() as i32,
-                (cy1 - cy0).round() as i32,
-            ];
-            let contrast = text_contrast(camera, fr, env, plate);
-            let box_rect = core::Rect::new(bbox[0], bbox[1], bbox[2], bbox[3]);
-            let covered: i32 = overlay.iter().map(|l| (l.rect & box_rect).area()).sum();
-            let hidden = covered as f64 >= HIDDEN_UNDER_OVERLAY * box_rect.area() as f64;
-            if contrast >= VISIBLE_TEXT_CONTRAST && !hidden {
-                truth.labels.push(bbox);
-            } else {
-                truth.faint_labels.push(bbox);
-            }
+        match label_truth(camera, fr, env, &overlay, plate) {
+            Some((bbox, true)) => truth.labels.push(bbox),
+            Some((bbox, false)) => truth.faint_labels.push(bbox),
+            None => {}
         }
     }
     Ok(truth)
+}
+
+/// One side of the module as a candidate reference: its name, the
+/// heading relative to square on to it (rad), the lateral offset of its
+/// top edge's midpoint (m), and how far its top edge in the image is from
+/// the horizontal (rad, 0..pi/2).
+#[derive(Clone, Copy, Debug)]
+struct SideView {
+    name: &'static str,
+    psi: f64,
+    lateral: f64,
+    tilt: f64,
+}
+
+/// SPEC: the reference is, of the camera-facing sides whose top edge
+/// shows (at least a tenth of the frame width of it inside the frame),
+/// the one whose edge is closest to the image horizontal, and psi is
+/// relative to that side. On a tie the first side in the order front,
+/// right, back, left wins.
+fn reference_side(camera: &Camera, fr: &Frame, m: &Module) -> Option<SideView> {
+    let [w, d, _] = m.size;
+    let side = |name, normal, e0, e1| SideEdge {
+        name,
+        normal,
+        e0,
+        e1,
+    };
+    let sides = [
+        side("front", [0.0, -1.0], [-w / 2.0, 0.0], [w / 2.0, 0.0]),
+        side("right", [1.0, 0.0], [w / 2.0, 0.0], [w / 2.0, d]),
+        side("back", [0.0, 1.0], [w / 2.0, d], [-w / 2.0, d]),
+        side("left", [-1.0, 0.0], [-w / 2.0, d], [-w / 2.0, 0.0]),
+    ];
+    let mut best: Option<SideView> = None;
+    for edge in &sides {
+        let Some(view) = side_view(camera, fr, edge) else {
+            continue;
+        };
+        if best.is_none_or(|bst| view.tilt < bst.tilt) {
+            best = Some(view);
+        }
+    }
+    best
+}
+
+/// A side of the module: its name, outward normal and top edge's ends,
+/// all in the module frame (a, b).
+struct SideEdge {
+    name: &'static str,
+    normal: [f64; 2],
+    e0: [f64; 2],
+    e1: [f64; 2],
+}
+
+/// A side as seen from the camera, or None when it faces away or too
+/// little of its top edge is in the frame.
+fn side_view(camera: &Camera, fr: &Frame, side: &SideEdge) -> Option<SideView> {
+    let SideEdge {
+        name,
+        normal: n,
+        e0,
+        e1,
+    } = *side;
+    let mid = [(e0[0] + e1[0]) / 2.0, (e0[1] + e1[1]) / 2.0];
+    let to_cam = [fr.cam[0] - mid[0], fr.cam[1] - mid[1]];
+    if n[0] * to_cam[0] + n[1] * to_cam[1] <= 0.0 {
+        return None;
+    }
+    let a = project(camera, fr, [e0[0], e0[1], 0.0]);
+    let b = project(camera, fr, [e1[0], e1[1], 0.0]);
+    let px_len = match (a, b) {
+        (Some(a), Some(b)) => {
+            (a.x - b.x).hypot(a.y - b.y) * edge_inside(camera, fr, e0, e1) as f64 / 41.0
+        }
+        _ => 0.0,
+    };
+    if px_len < 0.1 * camera.width {
+        return None;
+    }
+    let forward = [fr.psi.sin(), fr.psi.cos()];
+    let right = [fr.psi.cos(), -fr.psi.sin()];
+    let heading = forward[0].atan2(forward[1]);
+    let square = (-n[0]).atan2(-n[1]);
+    let psi = wrap_pi(heading - square);
+    let lateral = (mid[0] - fr.cam[0]) * right[0] + (mid[1] - fr.cam[1]) * right[1];
+    let (a, b) = (a.unwrap(), b.unwrap());
+    let tilt = (b.y - a.y).atan2(b.x - a.x).abs();
+    let tilt = tilt.min(std::f64::consts::PI - tilt);
+    Some(SideView {
+        name,
+        psi,
+        lateral,
+        tilt,
+    })
+}
+
+/// How many of 41 evenly spaced points along the top edge `e0`-`e1`
+/// project inside the frame: the fraction of the edge that shows.
+fn edge_inside(camera: &Camera, fr: &Frame, e0: [f64; 2], e1: [f64; 2]) -> usize {
+    (0..=40)
+        .filter(|i| {
+            let t = *i as f64 / 40.0;
+            let p = [
+                e0[0] + t * (e1[0] - e0[0]),
+                e0[1] + t * (e1[1] - e0[1]),
+                0.0,
+            ];
+            project(camera, fr, p).is_some_and(|q| {
+                q.x >= 0.0 && q.x < camera.width && q.y >= 0.0 && q.y < camera.height
+            })
+        })
+        .count()
+}
+
+/// An angle wrapped to (-pi, pi].
+fn wrap_pi(x: f64) -> f64 {
+    let mut x = x;
+    while x > std::f64::consts::PI {
+        x -= std::f64::consts::TAU;
+    }
+    while x <= -std::f64::consts::PI {
+        x += std::f64::consts::TAU;
+    }
+    x
+}
+
+/// A label plate's box `[x, y, w, h]` in the frame, and whether it is
+/// visible (its text stands at least [`VISIBLE_TEXT_CONTRAST`] above the
+/// plate and it is not hidden under the overlay). None when a corner does
+/// not project or less than half the box is in the frame: such a label is
+/// neither to find nor a false detection.
+fn label_truth(
+    camera: &Camera,
+    fr: &Frame,
+    env: &Environment,
+    overlay: &[OverlayLine],
+    plate: &LabelPlate,
+) -> Option<([i32; 4], bool)> {
+    let corners = [
+        (plate.a0, plate.b0),
+        (plate.a1, plate.b0),
+        (plate.a1, plate.b1),
+        (plate.a0, plate.b1),
+    ];
+    let pts: Option<Vec<Point>> = corners
+        .iter()
+        .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
+        .collect();
+    let ((x0, y0, x1, y1), clipped) = bounding_box(&pts?, camera.width, camera.height);
+    let full = (x1 - x0) * (y1 - y0);
+    let (cx0, cy0, cx1, cy1) = clipped?;
+    let mostly_inside = (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full;
+    if !mostly_inside {
+        return None;
+    }
+    let bbox = [
+        cx0.round() as i32,
+        cy0.round() as i32,
+        (cx1 - cx0).round() as i32,
+        (cy1 - cy0).round() as i32,
+    ];
+    let contrast = text_contrast(camera, fr, env, plate);
+    let box_rect = core::Rect::new(bbox[0], bbox[1], bbox[2], bbox[3]);
+    let covered: i32 = overlay.iter().map(|l| (l.rect & box_rect).area()).sum();
+    let hidden = covered as f64 >= HIDDEN_UNDER_OVERLAY * box_rect.area() as f64;
+    Some((bbox, contrast >= VISIBLE_TEXT_CONTRAST && !hidden))
 }
 
 #[cfg(test)]
