@@ -7,8 +7,7 @@ use rovvision::error::{exit, exit_code_of, one_line, usage_error};
 use rovvision::interrupt;
 use rovvision::output::write_atomic;
 use rovvision::runner::FRAMES_DELIVERED;
-use serde::Serialize;
-use serde_json::Value;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -192,24 +191,55 @@ struct Outcome {
     error: Option<String>,
 }
 
-fn read_summary(dir: &Path) -> Option<Value> {
+/// What `batch` takes from a video's `summary.json` (written by `guide`,
+/// where the whole summary is): the counts for its table. Lenient like the
+/// untyped reading it replaced: other fields are ignored, a missing one
+/// reads as zero or none.
+#[derive(Deserialize, Default, Debug, PartialEq)]
+#[serde(default)]
+struct SummaryCounts {
+    frames_analysed: u64,
+    frames_failed: u64,
+    decode_failures: u64,
+    suggestions: BTreeMap<String, u64>,
+    incomplete_reason: Option<String>,
+}
+
+/// `done.json`, written when a video's run is complete; a later run with
+/// the same options skips the video. The fields are in name order, the
+/// order (and so the bytes) of the `json!` object this type replaced.
+/// Read leniently: only `options` decides.
+#[derive(Serialize, Deserialize, Default, Debug, PartialEq)]
+#[serde(default)]
+struct DoneMarker {
+    options: String,
+    size: u64,
+    tool_version: String,
+    video: String,
+}
+
+/// Writes `done.json` for a complete run.
+fn mark_done(marker: &Path, video: &Path, size: u64, options: &str) -> Result<()> {
+    let doc = DoneMarker {
+        options: options.to_string(),
+        size,
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        video: video.display().to_string(),
+    };
+    write_atomic(marker, &serde_json::to_vec(&doc)?)
+}
+
+fn read_summary(dir: &Path) -> Option<SummaryCounts> {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()
 }
 
 fn fill_from_summary(o: &mut Outcome, dir: &Path) {
     if let Some(s) = read_summary(dir) {
-        o.frames_analysed = s["frames_analysed"].as_u64().unwrap_or(0);
-        o.frames_failed =
-            s["frames_failed"].as_u64().unwrap_or(0) + s["decode_failures"].as_u64().unwrap_or(0);
-        if let Some(map) = s["suggestions"].as_object() {
-            o.suggestions = map
-                .iter()
-                .filter_map(|(k, v)| Some((k.clone(), v.as_u64()?)))
-                .filter(|(_, v)| *v > 0)
-                .collect();
-        }
+        o.frames_analysed = s.frames_analysed;
+        o.frames_failed = s.frames_failed + s.decode_failures;
+        o.suggestions = s.suggestions.into_iter().filter(|(_, v)| *v > 0).collect();
         if o.error.is_none() {
-            o.error = s["incomplete_reason"].as_str().map(str::to_string);
+            o.error = s.incomplete_reason;
         }
     }
 }
@@ -241,8 +271,8 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     let marker = dir.join(DONE_MARKER);
     let done_before = std::fs::read_to_string(&marker)
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        .is_some_and(|v| v["options"].as_str() == Some(options));
+        .and_then(|t| serde_json::from_str::<DoneMarker>(&t).ok())
+        .is_some_and(|m| m.options == options);
     if done_before && !args.force {
         outcome.status = "skipped";
         outcome.exit_code = Some(exit::OK);
@@ -272,21 +302,13 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     outcome.seconds = started.elapsed().as_secs_f64();
     fill_from_summary(&mut outcome, &dir);
     outcome.status = match code {
-        exit::OK => {
-            let doc = serde_json::json!({
-                "video": video.display().to_string(),
-                "size": size,
-                "options": options,
-                "tool_version": env!("CARGO_PKG_VERSION"),
-            });
-            match write_atomic(&marker, doc.to_string().as_bytes()) {
-                Ok(()) => "done",
-                Err(e) => {
-                    outcome.error = Some(format!("{e:#}"));
-                    "failed"
-                }
+        exit::OK => match mark_done(&marker, video, size, options) {
+            Ok(()) => "done",
+            Err(e) => {
+                outcome.error = Some(format!("{e:#}"));
+                "failed"
             }
-        }
+        },
         exit::PARTIAL => "partial",
         c if c > 128 => "interrupted",
         _ => "failed",
@@ -512,6 +534,43 @@ mod tests {
         assert_ne!(a, c);
         assert_eq!(a, folder_name(Path::new("day1/dive.mp4"), 100, "{}"));
         assert_eq!(fnv1a(b"a"), 0xaf63dc4c8601ec8c);
+    }
+
+    #[test]
+    fn done_marker_bytes_are_those_of_the_json_object_it_replaced() {
+        let m = DoneMarker {
+            options: "{\"stride\":2}".into(),
+            size: 123,
+            tool_version: "9.9.9".into(),
+            video: "day 1/dive \u{e9}.mp4".into(),
+        };
+        let old = serde_json::json!({
+            "video": m.video,
+            "size": m.size,
+            "options": m.options,
+            "tool_version": m.tool_version,
+        });
+        assert_eq!(serde_json::to_string(&m).unwrap(), old.to_string());
+        let back: DoneMarker = serde_json::from_str(&old.to_string()).unwrap();
+        assert_eq!(back, m);
+        let bare: DoneMarker = serde_json::from_str("{\"options\":\"x\",\"more\":1}").unwrap();
+        assert_eq!(bare.options, "x");
+    }
+
+    #[test]
+    fn summary_counts_ignore_other_fields_and_default_missing_ones() {
+        let s: SummaryCounts = serde_json::from_str(
+            r#"{"tool":{"name":"rovvision"},"frames_analysed":7,"decode_failures":2,
+                "suggestions":{"hold":3,"search":0},"incomplete_reason":null,"complete":true}"#,
+        )
+        .unwrap();
+        assert_eq!(s.frames_analysed, 7);
+        assert_eq!(s.frames_failed, 0);
+        assert_eq!(s.decode_failures, 2);
+        assert_eq!(s.suggestions.get("hold"), Some(&3));
+        assert_eq!(s.incomplete_reason, None);
+        let empty: SummaryCounts = serde_json::from_str("{}").unwrap();
+        assert_eq!(empty, SummaryCounts::default());
     }
 
     #[test]

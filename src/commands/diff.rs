@@ -5,14 +5,26 @@ use crate::cli::DiffArgs;
 use anyhow::Result;
 use rovvision::error::{exit, input_error, output_error, usage_error};
 use rovvision::output::write_atomic;
-use serde_json::Value;
+use rovvision::report::GuidanceLine;
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Exit code when ACTUAL differs from EXPECTED beyond the tolerances.
 pub const REGRESSION: i32 = 1;
 
-fn read_guidance(dir: &Path) -> Result<BTreeMap<u64, Value>> {
+/// Why a line is not a guidance line, in the words of the untyped reading
+/// (not JSON, no `frame`), else the typed reading's reason.
+fn unreadable(path: &Path, n: usize, line: &str, typed: serde_json::Error) -> anyhow::Error {
+    let at = format!("{} line {}", path.display(), n + 1);
+    match serde_json::from_str::<serde_json::Value>(line) {
+        Err(e) => input_error(format!("{at}: not JSON ({e})")),
+        Ok(v) if v["frame"].as_u64().is_none() => input_error(format!("{at}: no \"frame\"")),
+        Ok(_) => input_error(format!("{at}: not a guidance line ({typed})")),
+    }
+}
+
+fn read_guidance(dir: &Path) -> Result<BTreeMap<u64, GuidanceLine>> {
     let path = if dir.is_dir() {
         dir.join("guidance.jsonl")
     } else {
@@ -26,26 +38,22 @@ fn read_guidance(dir: &Path) -> Result<BTreeMap<u64, Value>> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
     {
-        let v: Value = serde_json::from_str(line).map_err(|e| {
-            input_error(format!("{} line {}: not JSON ({e})", path.display(), n + 1))
-        })?;
-        let frame = v["frame"].as_u64().ok_or_else(|| {
-            input_error(format!("{} line {}: no \"frame\"", path.display(), n + 1))
-        })?;
-        frames.insert(frame, v);
+        let g: GuidanceLine =
+            serde_json::from_str(line).map_err(|e| unreadable(&path, n, line, e))?;
+        frames.insert(g.frame, g);
     }
     Ok(frames)
 }
 
-fn num(v: &Value, path: &[&str]) -> Option<f64> {
-    path.iter().try_fold(v, |v, k| v.get(*k))?.as_f64()
+/// The JSON name of a unit variant (`rotate_left`, `hold`).
+fn name<T: Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => "?".to_string(),
+    }
 }
 
-fn text<'a>(v: &'a Value, path: &[&str]) -> Option<&'a str> {
-    path.iter().try_fold(v, |v, k| v.get(*k))?.as_str()
-}
-
-fn iou(a: &[i64], b: &[i64]) -> f64 {
+fn iou(a: &[i64; 4], b: &[i64; 4]) -> f64 {
     let ix = ((a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0])).max(0);
     let iy = ((a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1])).max(0);
     let inter = (ix * iy) as f64;
@@ -57,59 +65,77 @@ fn iou(a: &[i64], b: &[i64]) -> f64 {
     }
 }
 
-fn boxes(v: &Value) -> Vec<Vec<i64>> {
-    v["labels"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|l| {
-                    let b: Vec<i64> = l["bbox"]
-                        .as_array()?
-                        .iter()
-                        .filter_map(|x| x.as_i64())
-                        .collect();
-                    (b.len() == 4).then_some(b)
-                })
-                .collect()
-        })
-        .unwrap_or_default()
+fn boxes(g: &GuidanceLine) -> Vec<[i64; 4]> {
+    g.labels.iter().map(|l| l.bbox.map(i64::from)).collect()
+}
+
+/// The compared words of a line: suggestion and directions.
+fn words(g: &GuidanceLine) -> [(&'static str, Option<String>); 4] {
+    [
+        ("suggestion", Some(name(&g.suggestion))),
+        (
+            "rotation.direction",
+            g.rotation.as_ref().map(|r| name(&r.direction)),
+        ),
+        (
+            "translation.direction",
+            g.translation.as_ref().map(|t| name(&t.direction)),
+        ),
+        ("maneuver.sway", g.maneuver.as_ref().map(|m| name(&m.sway))),
+    ]
+}
+
+/// The compared numbers of a line, with their tolerances.
+fn numbers(g: &GuidanceLine, args: &DiffArgs) -> [(&'static str, Option<f64>, f64); 5] {
+    let (r, t, vp) = (&g.rotation, &g.translation, &g.vanishing_point);
+    [
+        (
+            "rotation.psi_deg",
+            r.as_ref().map(|r| r.psi_deg),
+            args.angle_tol_deg,
+        ),
+        (
+            "rotation.yaw_correction_deg",
+            r.as_ref().map(|r| r.yaw_correction_deg),
+            args.angle_tol_deg,
+        ),
+        (
+            "translation.offset_px",
+            t.as_ref().map(|t| t.offset_px),
+            args.px_tol,
+        ),
+        (
+            "vanishing_point.x",
+            vp.as_ref().map(|p| p.x),
+            args.vp_tol_px,
+        ),
+        (
+            "vanishing_point.y",
+            vp.as_ref().map(|p| p.y),
+            args.vp_tol_px,
+        ),
+    ]
 }
 
 /// What differs between two guidance lines of the same frame; empty when
 /// they agree within the tolerances.
-fn compare_frame(e: &Value, a: &Value, args: &DiffArgs) -> Vec<String> {
+fn compare_frame(e: &GuidanceLine, a: &GuidanceLine, args: &DiffArgs) -> Vec<String> {
     let mut out = Vec::new();
-    for key in [
-        &["suggestion"][..],
-        &["rotation", "direction"],
-        &["translation", "direction"],
-        &["maneuver", "sway"],
-    ] {
-        let (x, y) = (text(e, key), text(a, key));
+    for ((key, x), (_, y)) in words(e).into_iter().zip(words(a)) {
         if x != y {
             out.push(format!(
-                "{}: {} -> {}",
-                key.join("."),
-                x.unwrap_or("null"),
-                y.unwrap_or("null")
+                "{key}: {} -> {}",
+                x.as_deref().unwrap_or("null"),
+                y.as_deref().unwrap_or("null")
             ));
         }
     }
-    let numbers: [(&[&str], f64); 5] = [
-        (&["rotation", "psi_deg"], args.angle_tol_deg),
-        (&["rotation", "yaw_correction_deg"], args.angle_tol_deg),
-        (&["translation", "offset_px"], args.px_tol),
-        (&["vanishing_point", "x"], args.vp_tol_px),
-        (&["vanishing_point", "y"], args.vp_tol_px),
-    ];
-    for (key, tol) in numbers {
-        match (num(e, key), num(a, key)) {
+    for ((key, x, tol), (_, y, _)) in numbers(e, args).into_iter().zip(numbers(a, args)) {
+        match (x, y) {
             (Some(x), Some(y)) if (x - y).abs() > tol => {
-                out.push(format!("{}: {x} -> {y} (tolerance {tol})", key.join(".")))
+                out.push(format!("{key}: {x} -> {y} (tolerance {tol})"))
             }
-            (Some(_), None) | (None, Some(_)) => {
-                out.push(format!("{}: present in only one", key.join(".")))
-            }
+            (Some(_), None) | (None, Some(_)) => out.push(format!("{key}: present in only one")),
             _ => {}
         }
     }
@@ -268,4 +294,50 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
     };
     print!("{out}");
     Ok(if regression { REGRESSION } else { exit::OK })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rovvision::stages::rotation::Direction;
+    use rovvision::stages::suggestion::Suggestion;
+
+    fn message(text: &str) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("guidance.jsonl");
+        std::fs::write(&path, text).unwrap();
+        let err = read_guidance(dir.path()).err().unwrap();
+        let shown = format!("{err:#}");
+        assert_eq!(
+            rovvision::error::exit_code_of(&err),
+            rovvision::error::exit::INPUT
+        );
+        assert!(!shown.contains('\n'), "one line: {shown}");
+        shown.replace(&path.display().to_string(), "FILE")
+    }
+
+    #[test]
+    fn unreadable_lines_are_named_by_file_and_line() {
+        let ok = "{\"frame\": 0, \"extra\": [1]}\n\n";
+        assert!(message(&format!("{ok}not json\n")).starts_with("FILE line 3: not JSON ("));
+        assert_eq!(
+            message(&format!("{ok}{{\"pts_ms\": 1}}\n")),
+            "FILE line 3: no \"frame\""
+        );
+        assert_eq!(
+            message(&format!("{ok}{{\"frame\": -1}}\n")),
+            "FILE line 3: no \"frame\""
+        );
+        let m = message(&format!("{ok}{{\"frame\": 2, \"suggestion\": \"dive\"}}\n"));
+        assert!(
+            m.starts_with("FILE line 3: not a guidance line (unknown variant `dive`"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn variants_are_named_as_in_the_json() {
+        assert_eq!(name(&Suggestion::RotateLeft), "rotate_left");
+        assert_eq!(name(&Direction::Hold), "hold");
+    }
 }

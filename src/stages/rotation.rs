@@ -3,9 +3,9 @@
 use super::classify::LineClass;
 use crate::geometry::{Camera, Line};
 use crate::stages::refine::Segment;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Direction {
     Left,
