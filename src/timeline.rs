@@ -130,41 +130,91 @@ fn nice_step(range: f64, ticks: f64) -> f64 {
         .unwrap_or(10.0 * mag)
 }
 
-/// Draws the timeline; `offset_unit` labels the offset panel ("m" or "px").
-pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
-    let panels = 4;
-    let h = TOP + panels * PANEL_H + 50;
-    let mut img = Mat::new_rows_cols_with_default(h, W, opencv::core::CV_8UC3, Scalar::all(255.0))?;
-    let black = Scalar::all(0.0);
-    let grey = Scalar::all(225.0);
-    let (t0, t1) = points
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.t_s), b.max(p.t_s))
-        });
-    let (t0, t1) = if t0.is_finite() && t1 > t0 {
-        (t0, t1)
-    } else {
-        (0.0, 1.0)
-    };
-    let plot_w = (W - LEFT - RIGHT) as f64;
-    let x_of = |t: f64| LEFT + ((t - t0) / (t1 - t0) * plot_w).round() as i32;
-    text(
-        &mut img,
-        "rovvision timeline (grey: structure lost)",
-        Point::new(LEFT, 26),
-        0.7,
-        black,
-    )?;
+/// The time axis: seconds to image columns over the plot width.
+#[derive(Clone, Copy)]
+struct TimeAxis {
+    t0: f64,
+    t1: f64,
+}
+
+impl TimeAxis {
+    /// From the first to the last point; 0 to 1 s when that is no span.
+    fn of(points: &[TimelinePoint]) -> Self {
+        let (t0, t1) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.t_s), b.max(p.t_s))
+            });
+        let (t0, t1) = if t0.is_finite() && t1 > t0 {
+            (t0, t1)
+        } else {
+            (0.0, 1.0)
+        };
+        TimeAxis { t0, t1 }
+    }
+
+    fn x_of(&self, t: f64) -> i32 {
+        let plot_w = (W - LEFT - RIGHT) as f64;
+        LEFT + ((t - self.t0) / (self.t1 - self.t0) * plot_w).round() as i32
+    }
+}
+
+/// A value panel's vertical axis: `lo..hi` over the panel area `r`.
+struct ValueAxis {
+    r: Rect,
+    lo: f64,
+    hi: f64,
+}
+
+impl ValueAxis {
+    /// Symmetric about zero (at least +-0.001) for the signed panels, from
+    /// zero (to at least 1) for the label count; -1..1 without values.
+    fn of(r: Rect, values: &[f64], signed: bool) -> Self {
+        let (mut lo, mut hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        if !lo.is_finite() {
+            (lo, hi) = (-1.0, 1.0);
+        }
+        if signed {
+            let m = lo.abs().max(hi.abs()).max(1e-3);
+            (lo, hi) = (-m, m);
+        } else {
+            lo = 0.0;
+            hi = hi.max(1.0);
+        }
+        ValueAxis { r, lo, hi }
+    }
+
+    fn y_of(&self, v: f64) -> i32 {
+        let r = self.r;
+        r.y + r.height
+            - 4
+            - ((v - self.lo) / (self.hi - self.lo) * (r.height - 8) as f64).round() as i32
+    }
+}
+
+fn panel_top(i: i32) -> i32 {
+    TOP + i * PANEL_H
+}
+
+/// The area of panel `i` where its values are drawn.
+fn panel_area(i: i32) -> Rect {
+    Rect::new(LEFT, panel_top(i) + 10, W - LEFT - RIGHT, PANEL_H - 30)
+}
+
+/// Each frame's span of columns reaches halfway to its neighbours (half a
+/// frame interval at the ends), so strips and gaps tile the axis.
+fn frame_spans(points: &[TimelinePoint], axis: TimeAxis) -> Vec<(i32, i32)> {
     // Half the spacing of frames either side: gaps show as shaded spans.
     let half = if points.len() > 1 {
-        0.5 * (t1 - t0) / (points.len() - 1) as f64
+        0.5 * (axis.t1 - axis.t0) / (points.len() - 1) as f64
     } else {
         0.5
     };
-    // Each frame's span reaches halfway to its neighbours (half a frame
-    // interval at the ends), so strips and gaps tile the axis.
-    let spans: Vec<(i32, i32)> = (0..points.len())
+    (0..points.len())
         .map(|i| {
             let t = points[i].t_s;
             let lo = if i > 0 {
@@ -177,11 +227,21 @@ pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
             } else {
                 t + half
             };
-            let (a, b) = (x_of(lo), x_of(hi));
+            let (a, b) = (axis.x_of(lo), axis.x_of(hi));
             (a, b.max(a + 1))
         })
-        .collect();
-    let panel_top = |i: i32| TOP + i * PANEL_H;
+        .collect()
+}
+
+/// The four panels' frames and names, shaded grey where the structure was
+/// lost.
+fn draw_panels(
+    img: &mut Mat,
+    points: &[TimelinePoint],
+    spans: &[(i32, i32)],
+    offset_unit: &str,
+) -> Result<()> {
+    let (black, grey) = (Scalar::all(0.0), Scalar::all(225.0));
     let names = [
         "yaw correction (deg)".to_string(),
         format!("lateral offset ({offset_unit})"),
@@ -189,161 +249,137 @@ pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
         "labels".to_string(),
     ];
     for (i, name) in names.iter().enumerate() {
-        let y = panel_top(i as i32);
-        let r = Rect::new(LEFT, y + 10, W - LEFT - RIGHT, PANEL_H - 30);
-        for (p, &(a, b)) in points.iter().zip(&spans) {
+        let r = panel_area(i as i32);
+        for (p, &(a, b)) in points.iter().zip(spans) {
             if p.yaw_correction_deg.is_some() {
                 continue;
             }
-            fill_span(&mut img, r, (a, b), grey)?;
+            fill_span(img, r, (a, b), grey)?;
         }
-        imgproc::rectangle(&mut img, r, black, 1, imgproc::LINE_8, 0)?;
-        text(&mut img, name, Point::new(r.x + 6, r.y + 18), 0.5, black)?;
+        imgproc::rectangle(img, r, black, 1, imgproc::LINE_8, 0)?;
+        text(img, name, Point::new(r.x + 6, r.y + 18), 0.5, black)?;
     }
-    // Value panels: a polyline broken wherever the value is missing.
-    let series: [Box<dyn Fn(&TimelinePoint) -> Option<f64>>; 3] = [
-        Box::new(|p| p.yaw_correction_deg),
-        Box::new(|p| p.offset),
-        Box::new(|p| Some(p.labels as f64)),
-    ];
-    for (slot, panel) in [(0usize, 0i32), (1, 1), (2, 3)] {
-        let f = &series[slot];
-        let values: Vec<f64> = points.iter().filter_map(|p| f(p)).collect();
-        let r = Rect::new(LEFT, panel_top(panel) + 10, W - LEFT - RIGHT, PANEL_H - 30);
-        let (mut lo, mut hi) = values
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(*v), b.max(*v))
-            });
-        if !lo.is_finite() {
-            (lo, hi) = (-1.0, 1.0);
-        }
-        if panel != 3 {
-            let m = lo.abs().max(hi.abs()).max(1e-3);
-            (lo, hi) = (-m, m);
-        } else {
-            lo = 0.0;
-            hi = hi.max(1.0);
-        }
-        let y_of = |v: f64| {
-            r.y + r.height - 4 - ((v - lo) / (hi - lo) * (r.height - 8) as f64).round() as i32
-        };
-        let step = nice_step(hi - lo, 6.0);
-        let mut tick = (lo / step).ceil() * step;
-        while tick <= hi + 1e-9 {
-            let y = y_of(tick);
-            imgproc::line(
-                &mut img,
-                Point::new(r.x - 5, y),
-                Point::new(r.x, y),
-                black,
-                1,
-                imgproc::LINE_8,
-                0,
-            )?;
-            text(
-                &mut img,
-                &format!("{:.3}", tick + 0.0)
-                    .trim_end_matches('0')
-                    .trim_end_matches('.')
-                    .to_string(),
-                Point::new(10, y + 5),
-                0.45,
-                black,
-            )?;
-            tick += step;
-        }
-        if lo < 0.0 && hi > 0.0 {
-            let y = y_of(0.0);
-            imgproc::line(
-                &mut img,
-                Point::new(r.x, y),
-                Point::new(r.x + r.width, y),
-                Scalar::all(160.0),
-                1,
-                imgproc::LINE_8,
-                0,
-            )?;
-        }
-        let mut prev: Option<Point> = None;
-        let colour = Scalar::new(160.0, 60.0, 20.0, 0.0);
-        for p in points {
-            match f(p) {
-                Some(v) => {
-                    let q = Point::new(x_of(p.t_s), y_of(v));
-                    match prev {
-                        Some(a) => imgproc::line(&mut img, a, q, colour, 2, imgproc::LINE_AA, 0)?,
-                        None => imgproc::circle(
-                            &mut img,
-                            q,
-                            2,
-                            colour,
-                            imgproc::FILLED,
-                            imgproc::LINE_8,
-                            0,
-                        )?,
+    Ok(())
+}
+
+/// Ticks and their numbers left of a value panel, and the zero line when
+/// zero is inside.
+fn draw_value_ticks(img: &mut Mat, axis: &ValueAxis) -> Result<()> {
+    let (black, r) = (Scalar::all(0.0), axis.r);
+    let step = nice_step(axis.hi - axis.lo, 6.0);
+    let mut tick = (axis.lo / step).ceil() * step;
+    while tick <= axis.hi + 1e-9 {
+        let y = axis.y_of(tick);
+        let (a, b) = (Point::new(r.x - 5, y), Point::new(r.x, y));
+        imgproc::line(img, a, b, black, 1, imgproc::LINE_8, 0)?;
+        let label = format!("{:.3}", tick + 0.0);
+        let label = label.trim_end_matches('0').trim_end_matches('.');
+        text(img, label, Point::new(10, y + 5), 0.45, black)?;
+        tick += step;
+    }
+    if axis.lo < 0.0 && axis.hi > 0.0 {
+        let y = axis.y_of(0.0);
+        let (a, b) = (Point::new(r.x, y), Point::new(r.x + r.width, y));
+        imgproc::line(img, a, b, Scalar::all(160.0), 1, imgproc::LINE_8, 0)?;
+    }
+    Ok(())
+}
+
+/// What a value panel plots of a point (`None`: a break in the line).
+type Series = fn(&TimelinePoint) -> Option<f64>;
+
+/// A value panel: its axis, and a polyline broken wherever the value is
+/// missing (a dot where a stretch starts).
+fn draw_value_panel(
+    img: &mut Mat,
+    points: &[TimelinePoint],
+    time: TimeAxis,
+    panel: i32,
+    value: Series,
+) -> Result<()> {
+    let values: Vec<f64> = points.iter().filter_map(value).collect();
+    let axis = ValueAxis::of(panel_area(panel), &values, panel != 3);
+    draw_value_ticks(img, &axis)?;
+    let mut prev: Option<Point> = None;
+    let colour = Scalar::new(160.0, 60.0, 20.0, 0.0);
+    for p in points {
+        match value(p) {
+            Some(v) => {
+                let q = Point::new(time.x_of(p.t_s), axis.y_of(v));
+                match prev {
+                    Some(a) => imgproc::line(img, a, q, colour, 2, imgproc::LINE_AA, 0)?,
+                    None => {
+                        imgproc::circle(img, q, 2, colour, imgproc::FILLED, imgproc::LINE_8, 0)?
                     }
-                    prev = Some(q);
                 }
-                None => prev = None,
+                prev = Some(q);
             }
+            None => prev = None,
         }
     }
-    // Suggestion panel: one coloured strip per frame, and a legend.
+    Ok(())
+}
+
+/// The suggestion panel: one coloured strip per frame, and a legend.
+fn draw_suggestions(img: &mut Mat, points: &[TimelinePoint], spans: &[(i32, i32)]) -> Result<()> {
     let r = Rect::new(LEFT, panel_top(2) + 30, W - LEFT - RIGHT, PANEL_H - 70);
-    for (p, &(a, b)) in points.iter().zip(&spans) {
-        fill_span(&mut img, r, (a, b), suggestion_colour(p.suggestion))?;
+    for (p, &(a, b)) in points.iter().zip(spans) {
+        fill_span(img, r, (a, b), suggestion_colour(p.suggestion))?;
     }
     let mut lx = LEFT + 120;
     for s in Suggestion::ALL {
         imgproc::rectangle(
-            &mut img,
+            img,
             Rect::new(lx, panel_top(2) + 14, 14, 12),
             suggestion_colour(s),
             imgproc::FILLED,
             imgproc::LINE_8,
             0,
         )?;
-        text(
-            &mut img,
-            s.as_str(),
-            Point::new(lx + 18, panel_top(2) + 25),
-            0.45,
-            black,
-        )?;
+        let at = Point::new(lx + 18, panel_top(2) + 25);
+        text(img, s.as_str(), at, 0.45, Scalar::all(0.0))?;
         lx += 30 + 9 * s.as_str().len() as i32;
     }
-    // Time axis.
+    Ok(())
+}
+
+/// The time axis under the panels: ticks, seconds and its name.
+fn draw_time_axis(img: &mut Mat, time: TimeAxis, panels: i32) -> Result<()> {
+    let black = Scalar::all(0.0);
     let y = TOP + panels * PANEL_H;
-    let step = nice_step(t1 - t0, 10.0);
-    let mut t = (t0 / step).ceil() * step;
-    while t <= t1 + 1e-9 {
-        let x = x_of(t);
-        imgproc::line(
-            &mut img,
-            Point::new(x, y - 20),
-            Point::new(x, y - 14),
-            black,
-            1,
-            imgproc::LINE_8,
-            0,
-        )?;
-        text(
-            &mut img,
-            &format!("{t:.1}"),
-            Point::new(x - 14, y),
-            0.45,
-            black,
-        )?;
+    let step = nice_step(time.t1 - time.t0, 10.0);
+    let mut t = (time.t0 / step).ceil() * step;
+    while t <= time.t1 + 1e-9 {
+        let x = time.x_of(t);
+        let (a, b) = (Point::new(x, y - 20), Point::new(x, y - 14));
+        imgproc::line(img, a, b, black, 1, imgproc::LINE_8, 0)?;
+        text(img, &format!("{t:.1}"), Point::new(x - 14, y), 0.45, black)?;
         t += step;
     }
-    text(
-        &mut img,
-        "time (s)",
-        Point::new(W / 2 - 30, y + 28),
-        0.5,
-        black,
-    )?;
+    let at = Point::new(W / 2 - 30, y + 28);
+    text(img, "time (s)", at, 0.5, black)
+}
+
+/// Draws the timeline; `offset_unit` labels the offset panel ("m" or "px").
+pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
+    let panels = 4;
+    let h = TOP + panels * PANEL_H + 50;
+    let mut img = Mat::new_rows_cols_with_default(h, W, opencv::core::CV_8UC3, Scalar::all(255.0))?;
+    let time = TimeAxis::of(points);
+    let title = "rovvision timeline (grey: structure lost)";
+    text(&mut img, title, Point::new(LEFT, 26), 0.7, Scalar::all(0.0))?;
+    let spans = frame_spans(points, time);
+    draw_panels(&mut img, points, &spans, offset_unit)?;
+    let series: [(i32, Series); 3] = [
+        (0, |p| p.yaw_correction_deg),
+        (1, |p| p.offset),
+        (3, |p| Some(p.labels as f64)),
+    ];
+    for (panel, value) in series {
+        draw_value_panel(&mut img, points, time, panel, value)?;
+    }
+    draw_suggestions(&mut img, points, &spans)?;
+    draw_time_axis(&mut img, time, panels)?;
     Ok(img)
 }
 

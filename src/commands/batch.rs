@@ -357,7 +357,25 @@ fn print_table(outcomes: &[Outcome]) -> String {
     t
 }
 
-pub fn batch(args: &BatchArgs) -> Result<i32> {
+/// What a batch run works through, decided before the first video.
+struct Plan {
+    index: u64,
+    count: u64,
+    /// Every video listed, and this shard's share of them.
+    all: Vec<PathBuf>,
+    mine: Vec<PathBuf>,
+    /// The options as JSON text: part of the folder names and markers.
+    options: String,
+    jobs: usize,
+    /// Worker threads for each video's run.
+    threads: u64,
+    /// Progress on stderr (not `--quiet`); a progress line when a terminal.
+    shown: bool,
+    terminal: bool,
+}
+
+/// Checks the options, lists and shards the videos and shares the cores.
+fn plan(args: &BatchArgs) -> Result<Plan> {
     args.run.analysis.params().validate().map_err(usage_error)?;
     if args.inputs.is_empty() && args.files_from.is_none() {
         return Err(usage_error(
@@ -385,86 +403,112 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
     rovvision::runner::set_concurrent_runs(jobs);
     let shown = !args.run.quiet;
     let terminal = shown && std::io::stderr().is_terminal();
-    if shown {
-        eprintln!(
-            "rovvision batch: {} of {} videos (shard {index}/{count}), {jobs} at a time -> {}",
-            mine.len(),
-            all.len(),
-            args.out.display()
+    Ok(Plan {
+        index,
+        count,
+        all,
+        mine,
+        options,
+        jobs,
+        threads,
+        shown,
+        terminal,
+    })
+}
+
+/// What the job threads share while the videos run.
+struct Progress {
+    started: Instant,
+    next: AtomicUsize,
+    finished: AtomicUsize,
+    outcomes: Mutex<Vec<Option<Outcome>>>,
+    frames_at_start: u64,
+}
+
+/// One job: takes the next video not yet taken until none is left or a
+/// signal came, and reports each as it finishes.
+fn run_jobs(args: &BatchArgs, plan: &Plan, progress: &Progress) {
+    loop {
+        if interrupt::STOP.load(Ordering::SeqCst) {
+            break;
+        }
+        let i = progress.next.fetch_add(1, Ordering::SeqCst);
+        let Some(video) = plan.mine.get(i) else { break };
+        let o = process(args, video, &plan.options, plan.threads);
+        let n = progress.finished.fetch_add(1, Ordering::SeqCst) + 1;
+        if plan.shown {
+            if plan.terminal {
+                eprint!("\r\x1b[2K");
+            }
+            eprintln!(
+                "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
+                plan.mine.len(),
+                o.status,
+                o.video,
+                o.frames_analysed,
+                o.seconds,
+                o.error
+                    .as_ref()
+                    .map_or(String::new(), |e| format!(" ({e})"))
+            );
+        }
+        progress.outcomes.lock().unwrap()[i] = Some(o);
+    }
+}
+
+/// A progress line: videos, frames, frames/s and an estimate of the time
+/// left from the videos finished so far; until all are done or a signal.
+fn show_progress(plan: &Plan, progress: &Progress) {
+    let total = plan.mine.len();
+    while progress.finished.load(Ordering::SeqCst) < total
+        && !interrupt::STOP.load(Ordering::SeqCst)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let done = progress.finished.load(Ordering::SeqCst);
+        let frames = FRAMES_DELIVERED.load(Ordering::Relaxed) - progress.frames_at_start;
+        let secs = progress.started.elapsed().as_secs_f64();
+        let eta = if done > 0 {
+            format!(
+                ", about {:.0} s left",
+                secs / done as f64 * (total - done) as f64
+            )
+        } else {
+            String::new()
+        };
+        eprint!(
+            "\r\x1b[2Krovvision batch: {done}/{total} videos, {frames} frames, {:.1} frames/s{eta}",
+            frames as f64 / secs.max(1e-9)
         );
     }
+}
 
-    let started = Instant::now();
-    let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
-    let outcomes: Mutex<Vec<Option<Outcome>>> = Mutex::new(vec![None; mine.len()]);
-    let frames_at_start = FRAMES_DELIVERED.load(Ordering::Relaxed);
+/// Runs the shard's videos, `plan.jobs` at a time, in list order of the
+/// outcomes; a video a signal kept from starting is `not_run`.
+fn run_all(args: &BatchArgs, plan: &Plan, started: Instant) -> Vec<Outcome> {
+    let progress = Progress {
+        started,
+        next: AtomicUsize::new(0),
+        finished: AtomicUsize::new(0),
+        outcomes: Mutex::new(vec![None; plan.mine.len()]),
+        frames_at_start: FRAMES_DELIVERED.load(Ordering::Relaxed),
+    };
     std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| loop {
-                if interrupt::STOP.load(Ordering::SeqCst) {
-                    break;
-                }
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(video) = mine.get(i) else { break };
-                let o = process(args, video, &options, threads);
-                let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
-                if shown {
-                    if terminal {
-                        eprint!("\r\x1b[2K");
-                    }
-                    eprintln!(
-                        "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
-                        mine.len(),
-                        o.status,
-                        o.video,
-                        o.frames_analysed,
-                        o.seconds,
-                        o.error
-                            .as_ref()
-                            .map_or(String::new(), |e| format!(" ({e})"))
-                    );
-                }
-                outcomes.lock().unwrap()[i] = Some(o);
-            });
+        for _ in 0..plan.jobs {
+            scope.spawn(|| run_jobs(args, plan, &progress));
         }
-        if terminal {
-            // A progress line: videos, frames, frames/s and an estimate of
-            // the time left from the videos finished so far.
-            scope.spawn(|| {
-                while finished.load(Ordering::SeqCst) < mine.len()
-                    && !interrupt::STOP.load(Ordering::SeqCst)
-                {
-                    std::thread::sleep(std::time::Duration::from_millis(500));
-                    let done = finished.load(Ordering::SeqCst);
-                    let frames = FRAMES_DELIVERED.load(Ordering::Relaxed) - frames_at_start;
-                    let secs = started.elapsed().as_secs_f64();
-                    let eta = if done > 0 {
-                        format!(
-                            ", about {:.0} s left",
-                            secs / done as f64 * (mine.len() - done) as f64
-                        )
-                    } else {
-                        String::new()
-                    };
-                    eprint!(
-                        "\r\x1b[2Krovvision batch: {done}/{} videos, {frames} frames, {:.1} frames/s{eta}",
-                        mine.len(),
-                        frames as f64 / secs.max(1e-9)
-                    );
-                }
-            });
+        if plan.terminal {
+            scope.spawn(|| show_progress(plan, &progress));
         }
     });
-    if terminal {
+    if plan.terminal {
         eprint!("\r\x1b[2K");
     }
-
-    let outcomes: Vec<Outcome> = outcomes
+    progress
+        .outcomes
         .into_inner()
         .unwrap()
         .into_iter()
-        .zip(&mine)
+        .zip(&plan.mine)
         .map(|(o, v)| {
             o.unwrap_or_else(|| Outcome {
                 video: v.display().to_string(),
@@ -478,17 +522,25 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
                 error: Some("interrupted before it started".into()),
             })
         })
-        .collect();
-    let ok = outcomes
-        .iter()
-        .all(|o| o.status == "done" || o.status == "skipped");
+        .collect()
+}
+
+/// `batch.json` (`batch.shard-I-of-N.json` for a shard of several).
+fn write_summary(
+    args: &BatchArgs,
+    plan: &Plan,
+    outcomes: &[Outcome],
+    all_done: bool,
+    started: Instant,
+) -> Result<()> {
+    let (index, count) = (plan.index, plan.count);
     let summary = serde_json::json!({
         "tool": {"name": "rovvision", "version": env!("CARGO_PKG_VERSION")},
         "shard_index": index,
         "shard_count": count,
-        "videos_listed": all.len(),
-        "videos_in_shard": mine.len(),
-        "all_done": ok,
+        "videos_listed": plan.all.len(),
+        "videos_in_shard": plan.mine.len(),
+        "all_done": all_done,
         "interrupted": interrupt::received().is_some(),
         "wall_s": started.elapsed().as_secs_f64(),
         "videos": outcomes,
@@ -500,8 +552,29 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
     };
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
     bytes.push(b'\n');
-    write_atomic(&args.out.join(name), &bytes)?;
-    if shown {
+    write_atomic(&args.out.join(name), &bytes)
+}
+
+pub fn batch(args: &BatchArgs) -> Result<i32> {
+    let plan = plan(args)?;
+    if plan.shown {
+        eprintln!(
+            "rovvision batch: {} of {} videos (shard {}/{}), {} at a time -> {}",
+            plan.mine.len(),
+            plan.all.len(),
+            plan.index,
+            plan.count,
+            plan.jobs,
+            args.out.display()
+        );
+    }
+    let started = Instant::now();
+    let outcomes = run_all(args, &plan, started);
+    let ok = outcomes
+        .iter()
+        .all(|o| o.status == "done" || o.status == "skipped");
+    write_summary(args, &plan, &outcomes, ok, started)?;
+    if plan.shown {
         eprint!("{}", print_table(&outcomes));
     }
     Ok(match interrupt::received() {

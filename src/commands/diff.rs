@@ -191,7 +191,7 @@ fn pngs(dir: &Path) -> BTreeMap<String, PathBuf> {
         .unwrap_or_default()
 }
 
-pub fn diff(args: &DiffArgs) -> Result<i32> {
+fn check_tolerances(args: &DiffArgs) -> Result<()> {
     for (name, v) in [
         ("--angle-tol-deg", args.angle_tol_deg),
         ("--px-tol", args.px_tol),
@@ -208,9 +208,17 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
             args.label_iou
         )));
     }
-    let expected = read_guidance(&args.expected)?;
-    let actual = read_guidance(&args.actual)?;
-    let mut report = Vec::new();
+    Ok(())
+}
+
+/// Compares the frames of both (all frames in either, by number); returns
+/// how many differ and adds a line for each to `report`.
+fn compare_guidance(
+    expected: &BTreeMap<u64, GuidanceLine>,
+    actual: &BTreeMap<u64, GuidanceLine>,
+    args: &DiffArgs,
+    report: &mut Vec<String>,
+) -> usize {
     let mut frames_differing = 0usize;
     for frame in expected
         .keys()
@@ -228,7 +236,21 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
             report.push(format!("frame {frame}: {}", problems.join("; ")));
         }
     }
+    frames_differing
+}
 
+/// Image comparison: how many of the annotated frames differ, and the
+/// largest RMS of those of the same size.
+struct ImageDiff {
+    compared: usize,
+    differing: usize,
+    worst: f64,
+}
+
+/// Compares the annotated frames of both; writes a difference image for
+/// each beyond `--image-rms` into the diff folder and adds a line for
+/// each difference to `report`.
+fn compare_images(args: &DiffArgs, report: &mut Vec<String>) -> Result<ImageDiff> {
     let diff_dir = args
         .diff_dir
         .clone()
@@ -248,16 +270,7 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
             images_differing += 1;
             match diff_img {
                 Some(img) => {
-                    std::fs::create_dir_all(&diff_dir).map_err(|err| {
-                        output_error(format!("cannot create {}: {err}", diff_dir.display()))
-                    })?;
-                    let path = diff_dir.join(name);
-                    let mut bytes = Vec::new();
-                    img.write_to(
-                        &mut std::io::Cursor::new(&mut bytes),
-                        image::ImageFormat::Png,
-                    )?;
-                    write_atomic(&path, &bytes)?;
+                    let path = write_difference(&diff_dir, name, &img)?;
                     report.push(format!(
                         "{name}: RMS {rms:.2} > {} (difference image {})",
                         args.image_rms,
@@ -272,13 +285,42 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
         images_differing += 1;
         report.push(format!("{name}: not in EXPECTED"));
     }
+    Ok(ImageDiff {
+        compared: pe.len(),
+        differing: images_differing,
+        worst,
+    })
+}
 
-    let regression = frames_differing > 0 || images_differing > 0;
+/// Writes a difference image as `diff_dir/name`; returns its path.
+fn write_difference(diff_dir: &Path, name: &str, img: &image::RgbImage) -> Result<PathBuf> {
+    std::fs::create_dir_all(diff_dir)
+        .map_err(|err| output_error(format!("cannot create {}: {err}", diff_dir.display())))?;
+    let path = diff_dir.join(name);
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    write_atomic(&path, &bytes)?;
+    Ok(path)
+}
+
+pub fn diff(args: &DiffArgs) -> Result<i32> {
+    check_tolerances(args)?;
+    let expected = read_guidance(&args.expected)?;
+    let actual = read_guidance(&args.actual)?;
+    let mut report = Vec::new();
+    let frames_differing = compare_guidance(&expected, &actual, args, &mut report);
+    let images = compare_images(args, &mut report)?;
+
+    let regression = frames_differing > 0 || images.differing > 0;
     let mut out = format!(
-        "rovvision diff: {} frames compared, {frames_differing} differ; {} images compared, {images_differing} differ (largest RMS {:.2})\n",
+        "rovvision diff: {} frames compared, {frames_differing} differ; {} images compared, {} differ (largest RMS {:.2})\n",
         expected.len().max(actual.len()),
-        pe.len(),
-        if worst.is_finite() { worst } else { f64::NAN }
+        images.compared,
+        images.differing,
+        if images.worst.is_finite() { images.worst } else { f64::NAN }
     );
     let shown = report.len().min(args.max_lines);
     for line in &report[..shown] {
