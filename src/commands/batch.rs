@@ -7,8 +7,7 @@ use rovvision::error::{exit, exit_code_of, one_line, usage_error};
 use rovvision::interrupt;
 use rovvision::output::write_atomic;
 use rovvision::runner::FRAMES_DELIVERED;
-use serde::Serialize;
-use serde_json::Value;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -192,24 +191,55 @@ struct Outcome {
     error: Option<String>,
 }
 
-fn read_summary(dir: &Path) -> Option<Value> {
+/// What `batch` takes from a video's `summary.json` (written by `guide`,
+/// where the whole summary is): the counts for its table. Lenient like the
+/// untyped reading it replaced: other fields are ignored, a missing one
+/// reads as zero or none.
+#[derive(Deserialize, Default, Debug, PartialEq)]
+#[serde(default)]
+struct SummaryCounts {
+    frames_analysed: u64,
+    frames_failed: u64,
+    decode_failures: u64,
+    suggestions: BTreeMap<String, u64>,
+    incomplete_reason: Option<String>,
+}
+
+/// `done.json`, written when a video's run is complete; a later run with
+/// the same options skips the video. The fields are in name order, the
+/// order (and so the bytes) of the `json!` object this type replaced.
+/// Read leniently: only `options` decides.
+#[derive(Serialize, Deserialize, Default, Debug, PartialEq)]
+#[serde(default)]
+struct DoneMarker {
+    options: String,
+    size: u64,
+    tool_version: String,
+    video: String,
+}
+
+/// Writes `done.json` for a complete run.
+fn mark_done(marker: &Path, video: &Path, size: u64, options: &str) -> Result<()> {
+    let doc = DoneMarker {
+        options: options.to_string(),
+        size,
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        video: video.display().to_string(),
+    };
+    write_atomic(marker, &serde_json::to_vec(&doc)?)
+}
+
+fn read_summary(dir: &Path) -> Option<SummaryCounts> {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()
 }
 
 fn fill_from_summary(o: &mut Outcome, dir: &Path) {
     if let Some(s) = read_summary(dir) {
-        o.frames_analysed = s["frames_analysed"].as_u64().unwrap_or(0);
-        o.frames_failed =
-            s["frames_failed"].as_u64().unwrap_or(0) + s["decode_failures"].as_u64().unwrap_or(0);
-        if let Some(map) = s["suggestions"].as_object() {
-            o.suggestions = map
-                .iter()
-                .filter_map(|(k, v)| Some((k.clone(), v.as_u64()?)))
-                .filter(|(_, v)| *v > 0)
-                .collect();
-        }
+        o.frames_analysed = s.frames_analysed;
+        o.frames_failed = s.frames_failed + s.decode_failures;
+        o.suggestions = s.suggestions.into_iter().filter(|(_, v)| *v > 0).collect();
         if o.error.is_none() {
-            o.error = s["incomplete_reason"].as_str().map(str::to_string);
+            o.error = s.incomplete_reason;
         }
     }
 }
@@ -241,8 +271,8 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     let marker = dir.join(DONE_MARKER);
     let done_before = std::fs::read_to_string(&marker)
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        .is_some_and(|v| v["options"].as_str() == Some(options));
+        .and_then(|t| serde_json::from_str::<DoneMarker>(&t).ok())
+        .is_some_and(|m| m.options == options);
     if done_before && !args.force {
         outcome.status = "skipped";
         outcome.exit_code = Some(exit::OK);
@@ -272,21 +302,13 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     outcome.seconds = started.elapsed().as_secs_f64();
     fill_from_summary(&mut outcome, &dir);
     outcome.status = match code {
-        exit::OK => {
-            let doc = serde_json::json!({
-                "video": video.display().to_string(),
-                "size": size,
-                "options": options,
-                "tool_version": env!("CARGO_PKG_VERSION"),
-            });
-            match write_atomic(&marker, doc.to_string().as_bytes()) {
-                Ok(()) => "done",
-                Err(e) => {
-                    outcome.error = Some(format!("{e:#}"));
-                    "failed"
-                }
+        exit::OK => match mark_done(&marker, video, size, options) {
+            Ok(()) => "done",
+            Err(e) => {
+                outcome.error = Some(format!("{e:#}"));
+                "failed"
             }
-        }
+        },
         exit::PARTIAL => "partial",
         c if c > 128 => "interrupted",
         _ => "failed",
@@ -335,7 +357,25 @@ fn print_table(outcomes: &[Outcome]) -> String {
     t
 }
 
-pub fn batch(args: &BatchArgs) -> Result<i32> {
+/// What a batch run works through, decided before the first video.
+struct Plan {
+    index: u64,
+    count: u64,
+    /// Every video listed, and this shard's share of them.
+    all: Vec<PathBuf>,
+    mine: Vec<PathBuf>,
+    /// The options as JSON text: part of the folder names and markers.
+    options: String,
+    jobs: usize,
+    /// Worker threads for each video's run.
+    threads: u64,
+    /// Progress on stderr (not `--quiet`); a progress line when a terminal.
+    shown: bool,
+    terminal: bool,
+}
+
+/// Checks the options, lists and shards the videos and shares the cores.
+fn plan(args: &BatchArgs) -> Result<Plan> {
     args.run.analysis.params().validate().map_err(usage_error)?;
     if args.inputs.is_empty() && args.files_from.is_none() {
         return Err(usage_error(
@@ -363,86 +403,112 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
     rovvision::runner::set_concurrent_runs(jobs);
     let shown = !args.run.quiet;
     let terminal = shown && std::io::stderr().is_terminal();
-    if shown {
-        eprintln!(
-            "rovvision batch: {} of {} videos (shard {index}/{count}), {jobs} at a time -> {}",
-            mine.len(),
-            all.len(),
-            args.out.display()
+    Ok(Plan {
+        index,
+        count,
+        all,
+        mine,
+        options,
+        jobs,
+        threads,
+        shown,
+        terminal,
+    })
+}
+
+/// What the job threads share while the videos run.
+struct Progress {
+    started: Instant,
+    next: AtomicUsize,
+    finished: AtomicUsize,
+    outcomes: Mutex<Vec<Option<Outcome>>>,
+    frames_at_start: u64,
+}
+
+/// One job: takes the next video not yet taken until none is left or a
+/// signal came, and reports each as it finishes.
+fn run_jobs(args: &BatchArgs, plan: &Plan, progress: &Progress) {
+    loop {
+        if interrupt::STOP.load(Ordering::SeqCst) {
+            break;
+        }
+        let i = progress.next.fetch_add(1, Ordering::SeqCst);
+        let Some(video) = plan.mine.get(i) else { break };
+        let o = process(args, video, &plan.options, plan.threads);
+        let n = progress.finished.fetch_add(1, Ordering::SeqCst) + 1;
+        if plan.shown {
+            if plan.terminal {
+                eprint!("\r\x1b[2K");
+            }
+            eprintln!(
+                "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
+                plan.mine.len(),
+                o.status,
+                o.video,
+                o.frames_analysed,
+                o.seconds,
+                o.error
+                    .as_ref()
+                    .map_or(String::new(), |e| format!(" ({e})"))
+            );
+        }
+        progress.outcomes.lock().unwrap()[i] = Some(o);
+    }
+}
+
+/// A progress line: videos, frames, frames/s and an estimate of the time
+/// left from the videos finished so far; until all are done or a signal.
+fn show_progress(plan: &Plan, progress: &Progress) {
+    let total = plan.mine.len();
+    while progress.finished.load(Ordering::SeqCst) < total
+        && !interrupt::STOP.load(Ordering::SeqCst)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let done = progress.finished.load(Ordering::SeqCst);
+        let frames = FRAMES_DELIVERED.load(Ordering::Relaxed) - progress.frames_at_start;
+        let secs = progress.started.elapsed().as_secs_f64();
+        let eta = if done > 0 {
+            format!(
+                ", about {:.0} s left",
+                secs / done as f64 * (total - done) as f64
+            )
+        } else {
+            String::new()
+        };
+        eprint!(
+            "\r\x1b[2Krovvision batch: {done}/{total} videos, {frames} frames, {:.1} frames/s{eta}",
+            frames as f64 / secs.max(1e-9)
         );
     }
+}
 
-    let started = Instant::now();
-    let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
-    let outcomes: Mutex<Vec<Option<Outcome>>> = Mutex::new(vec![None; mine.len()]);
-    let frames_at_start = FRAMES_DELIVERED.load(Ordering::Relaxed);
+/// Runs the shard's videos, `plan.jobs` at a time, in list order of the
+/// outcomes; a video a signal kept from starting is `not_run`.
+fn run_all(args: &BatchArgs, plan: &Plan, started: Instant) -> Vec<Outcome> {
+    let progress = Progress {
+        started,
+        next: AtomicUsize::new(0),
+        finished: AtomicUsize::new(0),
+        outcomes: Mutex::new(vec![None; plan.mine.len()]),
+        frames_at_start: FRAMES_DELIVERED.load(Ordering::Relaxed),
+    };
     std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| loop {
-                if interrupt::STOP.load(Ordering::SeqCst) {
-                    break;
-                }
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(video) = mine.get(i) else { break };
-                let o = process(args, video, &options, threads);
-                let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
-                if shown {
-                    if terminal {
-                        eprint!("\r\x1b[2K");
-                    }
-                    eprintln!(
-                        "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
-                        mine.len(),
-                        o.status,
-                        o.video,
-                        o.frames_analysed,
-                        o.seconds,
-                        o.error
-                            .as_ref()
-                            .map_or(String::new(), |e| format!(" ({e})"))
-                    );
-                }
-                outcomes.lock().unwrap()[i] = Some(o);
-            });
+        for _ in 0..plan.jobs {
+            scope.spawn(|| run_jobs(args, plan, &progress));
         }
-        if terminal {
-            // A progress line: videos, frames, frames/s and an estimate of
-            // the time left from the videos finished so far.
-            scope.spawn(|| {
-                while finished.load(Ordering::SeqCst) < mine.len()
-                    && !interrupt::STOP.load(Ordering::SeqCst)
-                {
-                    std::thread::sleep(std::time::Duration::from_millis(500));
-                    let done = finished.load(Ordering::SeqCst);
-                    let frames = FRAMES_DELIVERED.load(Ordering::Relaxed) - frames_at_start;
-                    let secs = started.elapsed().as_secs_f64();
-                    let eta = if done > 0 {
-                        format!(
-                            ", about {:.0} s left",
-                            secs / done as f64 * (mine.len() - done) as f64
-                        )
-                    } else {
-                        String::new()
-                    };
-                    eprint!(
-                        "\r\x1b[2Krovvision batch: {done}/{} videos, {frames} frames, {:.1} frames/s{eta}",
-                        mine.len(),
-                        frames as f64 / secs.max(1e-9)
-                    );
-                }
-            });
+        if plan.terminal {
+            scope.spawn(|| show_progress(plan, &progress));
         }
     });
-    if terminal {
+    if plan.terminal {
         eprint!("\r\x1b[2K");
     }
-
-    let outcomes: Vec<Outcome> = outcomes
+    progress
+        .outcomes
         .into_inner()
         .unwrap()
         .into_iter()
-        .zip(&mine)
+        .zip(&plan.mine)
         .map(|(o, v)| {
             o.unwrap_or_else(|| Outcome {
                 video: v.display().to_string(),
@@ -456,17 +522,25 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
                 error: Some("interrupted before it started".into()),
             })
         })
-        .collect();
-    let ok = outcomes
-        .iter()
-        .all(|o| o.status == "done" || o.status == "skipped");
+        .collect()
+}
+
+/// `batch.json` (`batch.shard-I-of-N.json` for a shard of several).
+fn write_summary(
+    args: &BatchArgs,
+    plan: &Plan,
+    outcomes: &[Outcome],
+    all_done: bool,
+    started: Instant,
+) -> Result<()> {
+    let (index, count) = (plan.index, plan.count);
     let summary = serde_json::json!({
         "tool": {"name": "rovvision", "version": env!("CARGO_PKG_VERSION")},
         "shard_index": index,
         "shard_count": count,
-        "videos_listed": all.len(),
-        "videos_in_shard": mine.len(),
-        "all_done": ok,
+        "videos_listed": plan.all.len(),
+        "videos_in_shard": plan.mine.len(),
+        "all_done": all_done,
         "interrupted": interrupt::received().is_some(),
         "wall_s": started.elapsed().as_secs_f64(),
         "videos": outcomes,
@@ -478,8 +552,29 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
     };
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
     bytes.push(b'\n');
-    write_atomic(&args.out.join(name), &bytes)?;
-    if shown {
+    write_atomic(&args.out.join(name), &bytes)
+}
+
+pub fn batch(args: &BatchArgs) -> Result<i32> {
+    let plan = plan(args)?;
+    if plan.shown {
+        eprintln!(
+            "rovvision batch: {} of {} videos (shard {}/{}), {} at a time -> {}",
+            plan.mine.len(),
+            plan.all.len(),
+            plan.index,
+            plan.count,
+            plan.jobs,
+            args.out.display()
+        );
+    }
+    let started = Instant::now();
+    let outcomes = run_all(args, &plan, started);
+    let ok = outcomes
+        .iter()
+        .all(|o| o.status == "done" || o.status == "skipped");
+    write_summary(args, &plan, &outcomes, ok, started)?;
+    if plan.shown {
         eprint!("{}", print_table(&outcomes));
     }
     Ok(match interrupt::received() {
@@ -512,6 +607,43 @@ mod tests {
         assert_ne!(a, c);
         assert_eq!(a, folder_name(Path::new("day1/dive.mp4"), 100, "{}"));
         assert_eq!(fnv1a(b"a"), 0xaf63dc4c8601ec8c);
+    }
+
+    #[test]
+    fn done_marker_bytes_are_those_of_the_json_object_it_replaced() {
+        let m = DoneMarker {
+            options: "{\"stride\":2}".into(),
+            size: 123,
+            tool_version: "9.9.9".into(),
+            video: "day 1/dive \u{e9}.mp4".into(),
+        };
+        let old = serde_json::json!({
+            "video": m.video,
+            "size": m.size,
+            "options": m.options,
+            "tool_version": m.tool_version,
+        });
+        assert_eq!(serde_json::to_string(&m).unwrap(), old.to_string());
+        let back: DoneMarker = serde_json::from_str(&old.to_string()).unwrap();
+        assert_eq!(back, m);
+        let bare: DoneMarker = serde_json::from_str("{\"options\":\"x\",\"more\":1}").unwrap();
+        assert_eq!(bare.options, "x");
+    }
+
+    #[test]
+    fn summary_counts_ignore_other_fields_and_default_missing_ones() {
+        let s: SummaryCounts = serde_json::from_str(
+            r#"{"tool":{"name":"rovvision"},"frames_analysed":7,"decode_failures":2,
+                "suggestions":{"hold":3,"search":0},"incomplete_reason":null,"complete":true}"#,
+        )
+        .unwrap();
+        assert_eq!(s.frames_analysed, 7);
+        assert_eq!(s.frames_failed, 0);
+        assert_eq!(s.decode_failures, 2);
+        assert_eq!(s.suggestions.get("hold"), Some(&3));
+        assert_eq!(s.incomplete_reason, None);
+        let empty: SummaryCounts = serde_json::from_str("{}").unwrap();
+        assert_eq!(empty, SummaryCounts::default());
     }
 
     #[test]

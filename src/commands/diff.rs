@@ -5,14 +5,26 @@ use crate::cli::DiffArgs;
 use anyhow::Result;
 use rovvision::error::{exit, input_error, output_error, usage_error};
 use rovvision::output::write_atomic;
-use serde_json::Value;
+use rovvision::report::GuidanceLine;
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Exit code when ACTUAL differs from EXPECTED beyond the tolerances.
 pub const REGRESSION: i32 = 1;
 
-fn read_guidance(dir: &Path) -> Result<BTreeMap<u64, Value>> {
+/// Why a line is not a guidance line, in the words of the untyped reading
+/// (not JSON, no `frame`), else the typed reading's reason.
+fn unreadable(path: &Path, n: usize, line: &str, typed: serde_json::Error) -> anyhow::Error {
+    let at = format!("{} line {}", path.display(), n + 1);
+    match serde_json::from_str::<serde_json::Value>(line) {
+        Err(e) => input_error(format!("{at}: not JSON ({e})")),
+        Ok(v) if v["frame"].as_u64().is_none() => input_error(format!("{at}: no \"frame\"")),
+        Ok(_) => input_error(format!("{at}: not a guidance line ({typed})")),
+    }
+}
+
+fn read_guidance(dir: &Path) -> Result<BTreeMap<u64, GuidanceLine>> {
     let path = if dir.is_dir() {
         dir.join("guidance.jsonl")
     } else {
@@ -26,26 +38,22 @@ fn read_guidance(dir: &Path) -> Result<BTreeMap<u64, Value>> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
     {
-        let v: Value = serde_json::from_str(line).map_err(|e| {
-            input_error(format!("{} line {}: not JSON ({e})", path.display(), n + 1))
-        })?;
-        let frame = v["frame"].as_u64().ok_or_else(|| {
-            input_error(format!("{} line {}: no \"frame\"", path.display(), n + 1))
-        })?;
-        frames.insert(frame, v);
+        let g: GuidanceLine =
+            serde_json::from_str(line).map_err(|e| unreadable(&path, n, line, e))?;
+        frames.insert(g.frame, g);
     }
     Ok(frames)
 }
 
-fn num(v: &Value, path: &[&str]) -> Option<f64> {
-    path.iter().try_fold(v, |v, k| v.get(*k))?.as_f64()
+/// The JSON name of a unit variant (`rotate_left`, `hold`).
+fn name<T: Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => "?".to_string(),
+    }
 }
 
-fn text<'a>(v: &'a Value, path: &[&str]) -> Option<&'a str> {
-    path.iter().try_fold(v, |v, k| v.get(*k))?.as_str()
-}
-
-fn iou(a: &[i64], b: &[i64]) -> f64 {
+fn iou(a: &[i64; 4], b: &[i64; 4]) -> f64 {
     let ix = ((a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0])).max(0);
     let iy = ((a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1])).max(0);
     let inter = (ix * iy) as f64;
@@ -57,59 +65,77 @@ fn iou(a: &[i64], b: &[i64]) -> f64 {
     }
 }
 
-fn boxes(v: &Value) -> Vec<Vec<i64>> {
-    v["labels"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|l| {
-                    let b: Vec<i64> = l["bbox"]
-                        .as_array()?
-                        .iter()
-                        .filter_map(|x| x.as_i64())
-                        .collect();
-                    (b.len() == 4).then_some(b)
-                })
-                .collect()
-        })
-        .unwrap_or_default()
+fn boxes(g: &GuidanceLine) -> Vec<[i64; 4]> {
+    g.labels.iter().map(|l| l.bbox.map(i64::from)).collect()
+}
+
+/// The compared words of a line: suggestion and directions.
+fn words(g: &GuidanceLine) -> [(&'static str, Option<String>); 4] {
+    [
+        ("suggestion", Some(name(&g.suggestion))),
+        (
+            "rotation.direction",
+            g.rotation.as_ref().map(|r| name(&r.direction)),
+        ),
+        (
+            "translation.direction",
+            g.translation.as_ref().map(|t| name(&t.direction)),
+        ),
+        ("maneuver.sway", g.maneuver.as_ref().map(|m| name(&m.sway))),
+    ]
+}
+
+/// The compared numbers of a line, with their tolerances.
+fn numbers(g: &GuidanceLine, args: &DiffArgs) -> [(&'static str, Option<f64>, f64); 5] {
+    let (r, t, vp) = (&g.rotation, &g.translation, &g.vanishing_point);
+    [
+        (
+            "rotation.psi_deg",
+            r.as_ref().map(|r| r.psi_deg),
+            args.angle_tol_deg,
+        ),
+        (
+            "rotation.yaw_correction_deg",
+            r.as_ref().map(|r| r.yaw_correction_deg),
+            args.angle_tol_deg,
+        ),
+        (
+            "translation.offset_px",
+            t.as_ref().map(|t| t.offset_px),
+            args.px_tol,
+        ),
+        (
+            "vanishing_point.x",
+            vp.as_ref().map(|p| p.x),
+            args.vp_tol_px,
+        ),
+        (
+            "vanishing_point.y",
+            vp.as_ref().map(|p| p.y),
+            args.vp_tol_px,
+        ),
+    ]
 }
 
 /// What differs between two guidance lines of the same frame; empty when
 /// they agree within the tolerances.
-fn compare_frame(e: &Value, a: &Value, args: &DiffArgs) -> Vec<String> {
+fn compare_frame(e: &GuidanceLine, a: &GuidanceLine, args: &DiffArgs) -> Vec<String> {
     let mut out = Vec::new();
-    for key in [
-        &["suggestion"][..],
-        &["rotation", "direction"],
-        &["translation", "direction"],
-        &["maneuver", "sway"],
-    ] {
-        let (x, y) = (text(e, key), text(a, key));
+    for ((key, x), (_, y)) in words(e).into_iter().zip(words(a)) {
         if x != y {
             out.push(format!(
-                "{}: {} -> {}",
-                key.join("."),
-                x.unwrap_or("null"),
-                y.unwrap_or("null")
+                "{key}: {} -> {}",
+                x.as_deref().unwrap_or("null"),
+                y.as_deref().unwrap_or("null")
             ));
         }
     }
-    let numbers: [(&[&str], f64); 5] = [
-        (&["rotation", "psi_deg"], args.angle_tol_deg),
-        (&["rotation", "yaw_correction_deg"], args.angle_tol_deg),
-        (&["translation", "offset_px"], args.px_tol),
-        (&["vanishing_point", "x"], args.vp_tol_px),
-        (&["vanishing_point", "y"], args.vp_tol_px),
-    ];
-    for (key, tol) in numbers {
-        match (num(e, key), num(a, key)) {
+    for ((key, x, tol), (_, y, _)) in numbers(e, args).into_iter().zip(numbers(a, args)) {
+        match (x, y) {
             (Some(x), Some(y)) if (x - y).abs() > tol => {
-                out.push(format!("{}: {x} -> {y} (tolerance {tol})", key.join(".")))
+                out.push(format!("{key}: {x} -> {y} (tolerance {tol})"))
             }
-            (Some(_), None) | (None, Some(_)) => {
-                out.push(format!("{}: present in only one", key.join(".")))
-            }
+            (Some(_), None) | (None, Some(_)) => out.push(format!("{key}: present in only one")),
             _ => {}
         }
     }
@@ -165,7 +191,7 @@ fn pngs(dir: &Path) -> BTreeMap<String, PathBuf> {
         .unwrap_or_default()
 }
 
-pub fn diff(args: &DiffArgs) -> Result<i32> {
+fn check_tolerances(args: &DiffArgs) -> Result<()> {
     for (name, v) in [
         ("--angle-tol-deg", args.angle_tol_deg),
         ("--px-tol", args.px_tol),
@@ -182,9 +208,17 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
             args.label_iou
         )));
     }
-    let expected = read_guidance(&args.expected)?;
-    let actual = read_guidance(&args.actual)?;
-    let mut report = Vec::new();
+    Ok(())
+}
+
+/// Compares the frames of both (all frames in either, by number); returns
+/// how many differ and adds a line for each to `report`.
+fn compare_guidance(
+    expected: &BTreeMap<u64, GuidanceLine>,
+    actual: &BTreeMap<u64, GuidanceLine>,
+    args: &DiffArgs,
+    report: &mut Vec<String>,
+) -> usize {
     let mut frames_differing = 0usize;
     for frame in expected
         .keys()
@@ -202,7 +236,21 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
             report.push(format!("frame {frame}: {}", problems.join("; ")));
         }
     }
+    frames_differing
+}
 
+/// Image comparison: how many of the annotated frames differ, and the
+/// largest RMS of those of the same size.
+struct ImageDiff {
+    compared: usize,
+    differing: usize,
+    worst: f64,
+}
+
+/// Compares the annotated frames of both; writes a difference image for
+/// each beyond `--image-rms` into the diff folder and adds a line for
+/// each difference to `report`.
+fn compare_images(args: &DiffArgs, report: &mut Vec<String>) -> Result<ImageDiff> {
     let diff_dir = args
         .diff_dir
         .clone()
@@ -222,16 +270,7 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
             images_differing += 1;
             match diff_img {
                 Some(img) => {
-                    std::fs::create_dir_all(&diff_dir).map_err(|err| {
-                        output_error(format!("cannot create {}: {err}", diff_dir.display()))
-                    })?;
-                    let path = diff_dir.join(name);
-                    let mut bytes = Vec::new();
-                    img.write_to(
-                        &mut std::io::Cursor::new(&mut bytes),
-                        image::ImageFormat::Png,
-                    )?;
-                    write_atomic(&path, &bytes)?;
+                    let path = write_difference(&diff_dir, name, &img)?;
                     report.push(format!(
                         "{name}: RMS {rms:.2} > {} (difference image {})",
                         args.image_rms,
@@ -246,13 +285,42 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
         images_differing += 1;
         report.push(format!("{name}: not in EXPECTED"));
     }
+    Ok(ImageDiff {
+        compared: pe.len(),
+        differing: images_differing,
+        worst,
+    })
+}
 
-    let regression = frames_differing > 0 || images_differing > 0;
+/// Writes a difference image as `diff_dir/name`; returns its path.
+fn write_difference(diff_dir: &Path, name: &str, img: &image::RgbImage) -> Result<PathBuf> {
+    std::fs::create_dir_all(diff_dir)
+        .map_err(|err| output_error(format!("cannot create {}: {err}", diff_dir.display())))?;
+    let path = diff_dir.join(name);
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    write_atomic(&path, &bytes)?;
+    Ok(path)
+}
+
+pub fn diff(args: &DiffArgs) -> Result<i32> {
+    check_tolerances(args)?;
+    let expected = read_guidance(&args.expected)?;
+    let actual = read_guidance(&args.actual)?;
+    let mut report = Vec::new();
+    let frames_differing = compare_guidance(&expected, &actual, args, &mut report);
+    let images = compare_images(args, &mut report)?;
+
+    let regression = frames_differing > 0 || images.differing > 0;
     let mut out = format!(
-        "rovvision diff: {} frames compared, {frames_differing} differ; {} images compared, {images_differing} differ (largest RMS {:.2})\n",
+        "rovvision diff: {} frames compared, {frames_differing} differ; {} images compared, {} differ (largest RMS {:.2})\n",
         expected.len().max(actual.len()),
-        pe.len(),
-        if worst.is_finite() { worst } else { f64::NAN }
+        images.compared,
+        images.differing,
+        if images.worst.is_finite() { images.worst } else { f64::NAN }
     );
     let shown = report.len().min(args.max_lines);
     for line in &report[..shown] {
@@ -268,4 +336,50 @@ pub fn diff(args: &DiffArgs) -> Result<i32> {
     };
     print!("{out}");
     Ok(if regression { REGRESSION } else { exit::OK })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rovvision::stages::rotation::Direction;
+    use rovvision::stages::suggestion::Suggestion;
+
+    fn message(text: &str) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("guidance.jsonl");
+        std::fs::write(&path, text).unwrap();
+        let err = read_guidance(dir.path()).err().unwrap();
+        let shown = format!("{err:#}");
+        assert_eq!(
+            rovvision::error::exit_code_of(&err),
+            rovvision::error::exit::INPUT
+        );
+        assert!(!shown.contains('\n'), "one line: {shown}");
+        shown.replace(&path.display().to_string(), "FILE")
+    }
+
+    #[test]
+    fn unreadable_lines_are_named_by_file_and_line() {
+        let ok = "{\"frame\": 0, \"extra\": [1]}\n\n";
+        assert!(message(&format!("{ok}not json\n")).starts_with("FILE line 3: not JSON ("));
+        assert_eq!(
+            message(&format!("{ok}{{\"pts_ms\": 1}}\n")),
+            "FILE line 3: no \"frame\""
+        );
+        assert_eq!(
+            message(&format!("{ok}{{\"frame\": -1}}\n")),
+            "FILE line 3: no \"frame\""
+        );
+        let m = message(&format!("{ok}{{\"frame\": 2, \"suggestion\": \"dive\"}}\n"));
+        assert!(
+            m.starts_with("FILE line 3: not a guidance line (unknown variant `dive`"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn variants_are_named_as_in_the_json() {
+        assert_eq!(name(&Suggestion::RotateLeft), "rotate_left");
+        assert_eq!(name(&Direction::Hold), "hold");
+    }
 }

@@ -6,9 +6,9 @@ use super::profile::edge_profile;
 use opencv::core::Mat;
 use crate::geometry::Camera;
 use crate::stages::refine::Segment;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Direction {
     Left,
