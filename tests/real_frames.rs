@@ -1,10 +1,12 @@
-//! The pipeline on real camera frames from ../shared/data: no failure, no
-//! non-finite output, no guidance invented from noise, and near-vertical
-//! lines found on the TRANSDEC gate posts.
+//! The pipeline on real camera frames from `$ROVVISION_DATA` (default
+//! ../shared/data beside the checkout): no failure, no non-finite output,
+//! no guidance invented from noise, and near-vertical lines found on the
+//! TRANSDEC gate posts. Without the images each test prints a notice and
+//! passes, unless ROVVISION_REQUIRE_DATA=1 (as in CI), when it fails.
 
 mod common;
 
-use common::shared_data;
+use common::real_data;
 use opencv::imgcodecs;
 use rovvision::params::Params;
 use rovvision::pipeline::Pipeline;
@@ -26,7 +28,9 @@ fn assert_all_finite(v: &Value, path: &str) {
 
 #[test]
 fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
-    let dir = shared_data("transdec-dev");
+    let Some(dir) = real_data("transdec-dev") else {
+        return;
+    };
     let ann: Vec<Value> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("annotations.json")).unwrap())
             .unwrap();
@@ -88,7 +92,9 @@ fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
 
 #[test]
 fn york_urban_photographs_analyse_cleanly() {
-    let dir = shared_data("yud-train");
+    let Some(dir) = real_data("yud-train") else {
+        return;
+    };
     let gt: Vec<Value> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("gt.json")).unwrap()).unwrap();
     let mut params = Params::default();

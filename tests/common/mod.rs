@@ -19,9 +19,50 @@ pub fn fixture(name: &str) -> PathBuf {
     repo().join("fixtures").join(name)
 }
 
-/// `../shared/data/<name>` beside the checkout (CI has it there too).
-pub fn shared_data(name: &str) -> PathBuf {
-    repo().join("..").join("shared").join("data").join(name)
+/// The folder of real camera images: `$ROVVISION_DATA`, or
+/// `../shared/data` beside the checkout when that is unset or empty (CI
+/// has it there).
+pub fn data_root() -> PathBuf {
+    match std::env::var_os("ROVVISION_DATA") {
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
+        _ => repo().join("..").join("shared").join("data"),
+    }
+}
+
+/// Whether `ROVVISION_REQUIRE_DATA` asks for the real images (set to
+/// anything but empty or `0`; CI sets it to 1).
+pub fn data_required() -> bool {
+    std::env::var_os("ROVVISION_REQUIRE_DATA").is_some_and(|v| !v.is_empty() && v != "0")
+}
+
+/// `<data root>/<sub>` (see [`data_root`]) when it is a directory. When it
+/// is not, the calling test should return at once: this prints a notice
+/// to stderr and gives `None`, or, with `ROVVISION_REQUIRE_DATA=1`,
+/// panics naming the path, so CI cannot skip the real-data tests
+/// silently.
+pub fn real_data(sub: &str) -> Option<PathBuf> {
+    let dir = data_root().join(sub);
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    let thread = std::thread::current();
+    let test = thread
+        .name()
+        .filter(|n| *n != "main")
+        .unwrap_or("real-data test");
+    let path = dir.display();
+    if data_required() {
+        panic!(
+            "{test}: real images not found at {path}, and ROVVISION_REQUIRE_DATA is set: \
+             set ROVVISION_DATA=<dir> to the folder holding {sub}/ (or put shared/data \
+             beside the checkout), or unset ROVVISION_REQUIRE_DATA to skip"
+        );
+    }
+    eprintln!(
+        "skipped: {test}: real images not found at {path}; set ROVVISION_DATA=<dir> \
+         (or put shared/data beside the checkout) to run it"
+    );
+    None
 }
 
 pub fn run(args: &[&str]) -> Output {
