@@ -387,7 +387,7 @@ fn cases() -> Vec<Case> {
                 let s = summary(c);
                 let lines = read_jsonl(&out_dir(c).join("guidance.jsonl"));
                 let n = lines.len() as u64;
-                assert!(n >= 10 && n < 40, "{n}");
+                assert!((10..40).contains(&n), "{n}");
                 assert_eq!(frames_of(&lines), (0..n).collect::<Vec<_>>());
                 let reason = s["incomplete_reason"].as_str().unwrap();
                 assert!(

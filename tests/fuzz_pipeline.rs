@@ -34,6 +34,9 @@ enum Depth {
     F32,
 }
 
+/// One drawn line: end points, thickness and BGR colour.
+type DrawnLine = ((i32, i32), (i32, i32), u8, [u8; 3]);
+
 #[derive(Clone, Debug)]
 enum Content {
     /// Independent random values per pixel and channel.
@@ -50,7 +53,7 @@ enum Content {
     /// Random anti-aliased lines, some reaching outside the frame.
     Lines {
         background: [u8; 3],
-        lines: Vec<((i32, i32), (i32, i32), u8, [u8; 3])>,
+        lines: Vec<DrawnLine>,
     },
     /// 32F only: values outside [0, 1], infinities and NaN (other depths
     /// get noise).

@@ -148,8 +148,10 @@ fn same_scene_same_answer_at_720p_and_1080p() {
 
 #[test]
 fn unscaled_sizes_are_available_for_thesis_comparison() {
-    let mut p = Params::default();
-    p.scale_with_frame = false;
+    let p = Params {
+        scale_with_frame: false,
+        ..Default::default()
+    };
     let fp = p.for_frame(1920, 1080);
     assert_eq!(
         (
