@@ -146,8 +146,13 @@ fn same_scene_same_answer_at_720p_and_1080p() {
 
 #[test]
 fn unscaled_sizes_are_available_for_thesis_comparison() {
-    let mut p = Params::default();
-    p.frame.no_scale = true;
+    let p = Params {
+        frame: rovvision::params::FrameSizeParams {
+            no_scale: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     let fp = p.for_frame(1920, 1080);
     assert_eq!(
         (
