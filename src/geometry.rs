@@ -171,7 +171,7 @@ impl Line {
         for i in 0..pts.len() {
             for j in i + 1..pts.len() {
                 let d = (pts[i].x - pts[j].x).hypot(pts[i].y - pts[j].y);
-                if best.map_or(true, |b| d > b.2) {
+                if best.is_none_or(|b| d > b.2) {
                     best = Some((pts[i], pts[j], d));
                 }
             }
@@ -180,13 +180,12 @@ impl Line {
     }
 }
 
+/// An axis-aligned box `(x0, y0, x1, y1)`.
+pub type BoxCorners = (f64, f64, f64, f64);
+
 /// Axis-aligned box `(x0, y0, x1, y1)` of points, and the same clipped to
 /// a `width x height` frame (`None` when nothing of it is inside).
-pub fn bounding_box(
-    points: &[Point],
-    width: f64,
-    height: f64,
-) -> ((f64, f64, f64, f64), Option<(f64, f64, f64, f64)>) {
+pub fn bounding_box(points: &[Point], width: f64, height: f64) -> (BoxCorners, Option<BoxCorners>) {
     let (x0, y0) = points
         .iter()
         .fold((f64::MAX, f64::MAX), |m, p| (m.0.min(p.x), m.1.min(p.y)));

@@ -344,11 +344,7 @@ impl Pipeline {
             },
         );
         let refined = on(Departure::RefineLines);
-        let edge_points = if refined {
-            edges.points()?
-        } else {
-            Vec::new()
-        };
+        let edge_points = if refined { edges.points()? } else { Vec::new() };
         let observed = |pt: Point| {
             let (x, y) = (pt.x.round(), pt.y.round());
             x >= 0.0

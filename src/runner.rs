@@ -280,7 +280,7 @@ fn decode_loop(
         if opts.start_ms.is_some_and(|s| pos.pts_ms < s) {
             continue;
         }
-        let take = considered % stride == 0;
+        let take = considered.is_multiple_of(stride);
         considered += 1;
         if !take {
             continue;

@@ -93,10 +93,7 @@ fn decode_only(args: &BenchArgs) -> Result<Pass> {
 
 fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Result<Pass> {
     let mut source = VideoSource::open(&args.video)?;
-    let heights = (
-        params.frame.analysis_height,
-        params.label_height(),
-    );
+    let heights = (params.frame.analysis_height, params.label_height());
     let pipeline = Pipeline::new(params);
     configure_opencv_threads(threads)?;
     let opts = RunOptions {

@@ -505,7 +505,10 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), specs.len());
-        assert!(specs.iter().all(|s| s.help.len() > 10), "help for every one");
+        assert!(
+            specs.iter().all(|s| s.help.len() > 10),
+            "help for every one"
+        );
         assert_eq!(Params::args().len(), specs.len());
     }
 }

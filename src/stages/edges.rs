@@ -3,9 +3,9 @@
 //! optionally (default) also the Canny edges of the blurred grey image.
 
 use super::preprocess::Preprocessed;
+use crate::geometry::Point;
 use crate::imaging::grain::grain;
 use crate::imaging::histogram::{histogram, quantile_of};
-use crate::geometry::Point;
 use crate::params::{Departure, Departures, EdgeParams, EdgeSizes};
 use anyhow::Result;
 use opencv::core::{self, Mat, Size, Vector};
@@ -79,7 +79,12 @@ pub fn edge_map(
     let mut blurred = Mat::default();
     imgproc::gaussian_blur_def(&vs, &mut blurred, Size::new(blur, blur), 0.0)?;
     let mut canny = Mat::default();
-    let (low, high) = above_grain(&vs, blur, (params.canny_low, params.canny_high), grain_rules)?;
+    let (low, high) = above_grain(
+        &vs,
+        blur,
+        (params.canny_low, params.canny_high),
+        grain_rules,
+    )?;
     imgproc::canny_def(&blurred, &mut canny, low, high)?;
     if departures.on(Departure::GreyEdges) {
         // Departure: V - S only shows grey structure against saturated water;
@@ -342,11 +347,13 @@ mod tests {
         }
         let masked =
             Mat::new_rows_cols_with_default(360, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
-        assert!(edge_map(&pre, &masked, &params.edges, &fp.edges, params.departures)
-            .unwrap()
-            .points()
-            .unwrap()
-            .is_empty());
+        assert!(
+            edge_map(&pre, &masked, &params.edges, &fp.edges, params.departures)
+                .unwrap()
+                .points()
+                .unwrap()
+                .is_empty()
+        );
     }
 
     /// Uniform grain of +-`amp` levels, seeded.

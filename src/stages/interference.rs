@@ -203,8 +203,8 @@ mod tests {
     use super::*;
     use crate::imaging::border::black_bands;
     use crate::params::{FrameSizes, Params};
-    use opencv::core::Rect;
     use crate::stages::preprocess::preprocess;
+    use opencv::core::Rect;
     use opencv::core::{Point, Size};
 
     /// Pillarboxed 492x360 frames (TRANSDEC): 5 black columns left, 6
@@ -399,7 +399,10 @@ mod tests {
 
     fn default_mask(pre: &Preprocessed) -> (Mat, FrameSizes) {
         let params = Params::default();
-        (mask_with(pre, &params), params.for_frame(pre.width, pre.height))
+        (
+            mask_with(pre, &params),
+            params.for_frame(pre.width, pre.height),
+        )
     }
 
     #[test]

@@ -70,10 +70,8 @@ pub enum Reading {
 /// The thesis's shadow model: the closing of the grey (or V) image, and
 /// the closing minus V (dark strokes on light plates).
 pub fn shadow_model(pre: &Preprocessed, fp: &LabelSizes, reading: Reading) -> Result<(Mat, Mat)> {
-    let kernel = imgproc::get_structuring_element_def(
-        imgproc::MORPH_RECT,
-        Size::new(fp.close, fp.close),
-    )?;
+    let kernel =
+        imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(fp.close, fp.close))?;
     let source = match reading {
         Reading::GreyMinusV => &pre.gray,
         Reading::BlackHatV => &pre.v,
@@ -161,7 +159,16 @@ fn labels_of(
     let frame_area = (pre.width as f64) * (pre.height as f64);
     let words = word_blobs(&regions, &ink.ink, cfg.params, frame_area)?;
     let (mut out, words) = if cfg.on(Departure::PlateBox) {
-        plates_around(pre, keep_mask, &ink.ink, &words, cfg, reading, closed, grey_closed)?
+        plates_around(
+            pre,
+            keep_mask,
+            &ink.ink,
+            &words,
+            cfg,
+            reading,
+            closed,
+            grey_closed,
+        )?
     } else {
         (Vec::new(), words)
     };
@@ -360,8 +367,7 @@ fn plates_around(
     let mut out = Vec::new();
     for r in merge_overlapping(plates) {
         let area = (r.width as f64) * (r.height as f64);
-        if area < params.label_min_area * frame_area || area > params.label_max_area * frame_area
-        {
+        if area < params.label_min_area * frame_area || area > params.label_max_area * frame_area {
             continue;
         }
         out.push(LabelBox {
@@ -523,10 +529,8 @@ fn grow_plates(
     // Opened with the closing's kernel: particles of marine snow, brighter
     // than any plate, would take Otsu's bright class for themselves. Once
     // for the frame: the words' windows overlap.
-    let kernel = imgproc::get_structuring_element_def(
-        imgproc::MORPH_RECT,
-        Size::new(fp.close, fp.close),
-    )?;
+    let kernel =
+        imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(fp.close, fp.close))?;
     let mut opened = Mat::default();
     imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
     let window_of = |word: Rect| {
@@ -912,7 +916,7 @@ fn plate_shape(mask: &Mat) -> Result<PlateShape> {
     let mut best: Option<(f64, core::RotatedRect)> = None;
     for c in contours.iter() {
         let area = imgproc::contour_area_def(&c)?;
-        if best.map_or(true, |(a, _)| area > a) {
+        if best.is_none_or(|(a, _)| area > a) {
             best = Some((area, imgproc::min_area_rect(&c)?));
         }
     }

@@ -3,17 +3,17 @@
 //! (`crate::params`), and imports only earlier stages and the shared
 //! helpers below them (`crate::imaging`, `crate::geometry`).
 
-pub mod preprocess;
-pub mod overlay;
-pub mod interference;
+pub mod classify;
 pub mod edges;
 pub mod hough;
-pub mod merge;
-pub mod refine;
-pub mod classify;
+pub mod interference;
 pub mod labels;
+pub mod merge;
+pub mod overlay;
+pub mod preprocess;
 pub mod profile;
+pub mod refine;
 pub mod rotation;
-pub mod vanishing;
-pub mod translation;
 pub mod suggestion;
+pub mod translation;
+pub mod vanishing;

@@ -109,9 +109,13 @@ mod tests {
 
     #[test]
     fn overlay_text_in_the_top_band_is_masked() {
-        let mut img =
-            Mat::new_rows_cols_with_default(360, 640, core::CV_8UC3, Scalar::new(90.0, 70.0, 20.0, 0.0))
-                .unwrap();
+        let mut img = Mat::new_rows_cols_with_default(
+            360,
+            640,
+            core::CV_8UC3,
+            Scalar::new(90.0, 70.0, 20.0, 0.0),
+        )
+        .unwrap();
         imgproc::put_text(
             &mut img,
             "DEPTH 123.4 m",
@@ -129,7 +133,15 @@ mod tests {
         let fp = params.for_frame(640, 360);
         let keep = overlay_mask(&pre, &params.overlay, &fp.overlay, params.departures).unwrap();
         assert_eq!(*keep.at_2d::<u8>(22, 60).unwrap(), 0, "the text is masked");
-        assert_eq!(*keep.at_2d::<u8>(180, 320).unwrap(), 255, "the middle is kept");
-        assert_eq!(*keep.at_2d::<u8>(180, 0).unwrap(), 0, "the border is masked");
+        assert_eq!(
+            *keep.at_2d::<u8>(180, 320).unwrap(),
+            255,
+            "the middle is kept"
+        );
+        assert_eq!(
+            *keep.at_2d::<u8>(180, 0).unwrap(),
+            0,
+            "the border is masked"
+        );
     }
 }

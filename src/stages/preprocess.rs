@@ -24,23 +24,33 @@ pub struct Preprocessed {
 impl Preprocessed {
     /// The 256-bin histogram of [`Preprocessed::gray`].
     pub fn gray_histogram(&self) -> Result<&[u64; 256]> {
-        once(&self.gray_hist, || crate::imaging::histogram::histogram(&self.gray))
+        once(&self.gray_hist, || {
+            crate::imaging::histogram::histogram(&self.gray)
+        })
     }
 
     /// The 256-bin histogram of [`Preprocessed::v`].
     pub fn v_histogram(&self) -> Result<&[u64; 256]> {
-        once(&self.v_hist, || crate::imaging::histogram::histogram(&self.v))
+        once(&self.v_hist, || {
+            crate::imaging::histogram::histogram(&self.v)
+        })
     }
 
     /// The grain of [`Preprocessed::gray`] (see [`crate::imaging::grain::grain`]).
     pub fn gray_grain(&self) -> Result<f64> {
-        once(&self.gray_grain, || crate::imaging::grain::grain(&self.gray)).copied()
+        once(&self.gray_grain, || {
+            crate::imaging::grain::grain(&self.gray)
+        })
+        .copied()
     }
 
     /// The black bands along the frame's sides, from the grey image (see
     /// [`crate::imaging::border::black_bands`]).
     pub fn black_bands(&self) -> Result<[i32; 4]> {
-        once(&self.bands, || crate::imaging::border::black_bands(&self.gray)).copied()
+        once(&self.bands, || {
+            crate::imaging::border::black_bands(&self.gray)
+        })
+        .copied()
     }
 }
 

@@ -91,7 +91,7 @@ pub fn edge_profile(
     // The unit normal: perpendicular to the direction of the segment.
     let (nx, ny) = (-uy, ux);
     let data = grey.data_bytes()?;
-    let stride = grey.mat_step().get(0).copied().unwrap_or(0);
+    let stride = grey.mat_step().first().copied().unwrap_or(0);
     let at = |x: f64, y: f64| -> Option<f64> {
         let (xi, yi) = (x.round() as i32, y.round() as i32);
         if xi < 0 || yi < 0 || xi >= w || yi >= h {

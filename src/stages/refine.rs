@@ -200,7 +200,7 @@ pub fn distinct(
     max_angle_rad: f64,
     max_offset_px: f64,
 ) -> Vec<Segment> {
-    segments.sort_by(|a, b| b.support.cmp(&a.support));
+    segments.sort_by_key(|s| std::cmp::Reverse(s.support));
     let mut kept: Vec<Segment> = Vec::new();
     for s in segments {
         let m = s.midpoint();

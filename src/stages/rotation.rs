@@ -3,9 +3,9 @@
 pub use super::classify::ClassifiedLine;
 use super::labels::LabelBox;
 use super::profile::edge_profile;
-use opencv::core::Mat;
 use crate::geometry::Camera;
 use crate::stages::refine::Segment;
+use opencv::core::Mat;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -107,7 +107,7 @@ pub fn reference_candidates(
     lines
         .iter()
         .filter(|l| l.class.is_horizontal())
-        .filter(|l| min_length.map_or(true, |m| l.segment.support > 0 && l.segment.length() >= m))
+        .filter(|l| min_length.is_none_or(|m| l.segment.support > 0 && l.segment.length() >= m))
         .collect()
 }
 

@@ -144,6 +144,8 @@ fn biweight(r: f64, c: f64) -> f64 {
 
 /// Eigenvalues (ascending) and unit eigenvectors of a symmetric 3x3 matrix
 /// (cyclic Jacobi rotations).
+// Jacobi rotations read as the textbook writes them, by index.
+#[allow(clippy::needless_range_loop)]
 fn symmetric_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [V3; 3]) {
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     for _ in 0..50 {
@@ -215,7 +217,8 @@ fn refine(arcs: &[Arc], mut d: V3, c: f64) -> Option<V3> {
         let (vals, vecs) = symmetric_eigen(m);
         let trace = vals.iter().sum::<f64>();
         // Two (near-)zero eigenvalues: the segments share one great circle.
-        if !(vals[1] > 1e-9 * trace) {
+        // Not greater also when either is NaN: a degenerate fit.
+        if vals[1].partial_cmp(&(1e-9 * trace)) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let mut e = vecs[0];
@@ -444,10 +447,11 @@ pub fn vanishing_point(
         .map(|v| evidence.refine(&v.line))
         .filter(|s| s.support > 0 && is_vertical(&s.line))
         .collect();
-    let all: Vec<AnchoredLine> = distinct(refined, DISTINCT_ANGLE_DEG.to_radians(), DISTINCT_OFFSET_PX)
-        .iter()
-        .map(anchored)
-        .collect();
+    let all: Vec<AnchoredLine> =
+        distinct(refined, DISTINCT_ANGLE_DEG.to_radians(), DISTINCT_OFFSET_PX)
+            .iter()
+            .map(anchored)
+            .collect();
     Some(refine_vertical_vanishing_point(vp, &all, camera))
 }
 
