@@ -286,6 +286,10 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     if run.workers.threads.is_none() {
         run.workers.threads = Some(threads);
     }
+    // One folder of stage images per video, named as its output folder.
+    if let (Some(debug), Some(name)) = (&run.debug_stages, dir.file_name()) {
+        run.debug_stages = Some(debug.join(name));
+    }
     let guide_args = GuideArgs {
         video: video.to_path_buf(),
         out: Some(dir.clone()),

@@ -1,0 +1,488 @@
+//! `rovvision guide`: a video in; guidance lines, keyframes, the annotated
+//! video, the timeline, the report and the summary out.
+//!
+//! The steps: open the input and the outputs, run the frames (each result
+//! goes to [`FrameSink`]), then say whether the run is complete, write the
+//! summary and the report, and pick the exit code.
+
+use super::{validated, write_report};
+use crate::cli::GuideArgs;
+use anyhow::Result;
+use rovvision::annotate;
+use rovvision::error::{exit, usage_error};
+use rovvision::interrupt;
+use rovvision::output::{self, JsonlWriter, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
+use rovvision::params::{Departure, Params};
+use rovvision::pipeline::{Pipeline, StageTimings};
+use rovvision::report::GuidanceLine;
+use rovvision::runner::{
+    configure_opencv_threads, run_frames, DecodeStats, FrameResult, RunOptions,
+};
+use rovvision::stages::preprocess::to_bgr8;
+use rovvision::stages::suggestion::Suggestion;
+use rovvision::temporal::ReferenceTracker;
+use rovvision::timeline::{self, TimelinePoint};
+use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Points the timeline keeps at most (it thins evenly beyond).
+const TIMELINE_POINTS: usize = 2000;
+/// Frame rate of the annotated video when the input reports none.
+const FALLBACK_FPS: f64 = 25.0;
+/// Containers estimate frame counts from the duration for some formats: a
+/// stream this much shorter than reported still counts as whole.
+const REPORTED_FRAMES_SLACK: f64 = 0.98;
+
+pub fn guide(args: &GuideArgs) -> Result<i32> {
+    let params = validated(args.analysis.params())?;
+    if let (Some(s), Some(e)) = (args.start, args.end) {
+        if e < s {
+            return Err(usage_error(format!("--end ({e}) is before --start ({s})")));
+        }
+    }
+    let started = Instant::now();
+    let mut source = VideoSource::open(&args.video)?;
+    let info = source.info().clone();
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&args.video));
+    let out = OutputDir::prepare(&out_dir)?;
+    let pipeline = Pipeline::new(params.clone());
+    let threads = args.workers.threads();
+    configure_opencv_threads(threads)?;
+    let run_opts = RunOptions {
+        threads,
+        stride: args.stride,
+        start_ms: args.start.map(|s| s * 1000.0),
+        end_ms: args.end.map(|s| s * 1000.0),
+        max_frames: None,
+        debug_stages: args.debug_stages.clone(),
+    };
+    let mut sink = FrameSink::open(args, &pipeline, &out, &info, started)?;
+    let stats = run_frames(
+        &mut source,
+        &pipeline,
+        &run_opts,
+        &interrupt::STOP,
+        |result| sink.consume(result),
+    )?;
+    let tally = sink.finish()?;
+    let signal = interrupt::received();
+    let reasons = incomplete_reasons(&tally, &stats, source.failed_reads, &info, signal);
+    let wall = started.elapsed().as_secs_f64();
+    let summary = summary_of(
+        args,
+        &params,
+        &info,
+        &tally,
+        &stats,
+        source.failed_reads,
+        wall,
+        &reasons,
+        signal,
+    );
+    let offset_unit = if params.camera.camera_height_m.is_some() {
+        "m"
+    } else {
+        "px"
+    };
+    write_report(
+        &out,
+        tally.timeline.points(),
+        &summary.outputs.frames,
+        offset_unit,
+        &report_facts(&summary, &info),
+        &format!("rovvision: {}", info.path),
+    )?;
+    let mut bytes = serde_json::to_vec_pretty(&summary)?;
+    bytes.push(b'\n');
+    output::write_atomic(&out.path(SUMMARY_FILE), &bytes)?;
+    Ok(exit_code(args, &summary, &out_dir, wall, signal))
+}
+
+/// What the frames of a run added up to.
+struct Tally {
+    suggestions: BTreeMap<&'static str, u64>,
+    analysed: u64,
+    failed: u64,
+    first_error: Option<String>,
+    /// The keyframe PNGs written, relative to the output folder.
+    frames_written: Vec<String>,
+    /// Seconds per stage group, summed over the analysed frames.
+    stage_sum: [f64; 7],
+    timeline: timeline::Timeline,
+}
+
+/// Takes each analysed frame in order: tracks the reference edge, writes
+/// its guidance line, keyframe and video frame, counts it, shows progress.
+struct FrameSink<'a> {
+    args: &'a GuideArgs,
+    pipeline: &'a Pipeline,
+    out: &'a OutputDir,
+    jsonl: JsonlWriter,
+    video: Option<VideoOut>,
+    tracker: Option<ReferenceTracker>,
+    tally: Tally,
+    started: Instant,
+    /// When the progress line was last drawn; `None`: no progress line.
+    last_progress: Option<Instant>,
+}
+
+impl<'a> FrameSink<'a> {
+    fn open(
+        args: &'a GuideArgs,
+        pipeline: &'a Pipeline,
+        out: &'a OutputDir,
+        info: &VideoInfo,
+        started: Instant,
+    ) -> Result<Self> {
+        let jsonl = out.guidance_writer()?;
+        let video = if args.video_out {
+            let fps = if info.fps > 0.0 {
+                info.fps / args.stride as f64
+            } else {
+                FALLBACK_FPS
+            };
+            Some(VideoOut::create(
+                &out.path("annotated.mp4"),
+                fps,
+                info.width,
+                info.height,
+                Codec::Mpeg4,
+            )?)
+        } else {
+            None
+        };
+        let tracking = pipeline.params().departures.on(Departure::TrackReference);
+        let progress = !args.quiet && std::io::stderr().is_terminal();
+        Ok(FrameSink {
+            args,
+            pipeline,
+            out,
+            jsonl,
+            video,
+            tracker: tracking.then(ReferenceTracker::new),
+            tally: Tally {
+                suggestions: Suggestion::ALL.iter().map(|s| (s.as_str(), 0)).collect(),
+                analysed: 0,
+                failed: 0,
+                first_error: None,
+                frames_written: Vec::new(),
+                stage_sum: [0.0; 7],
+                timeline: timeline::Timeline::new(TIMELINE_POINTS),
+            },
+            started,
+            last_progress: progress.then(Instant::now),
+        })
+    }
+
+    fn consume(&mut self, result: &FrameResult) -> Result<()> {
+        let pos = result.pos;
+        let mut tracked;
+        let analysis = match (&result.analysis, self.tracker.as_mut()) {
+            (Ok(a), Some(tracker)) => {
+                tracked = a.clone();
+                tracker.apply(self.pipeline, pos.pts_ms, &mut tracked);
+                &tracked
+            }
+            (Ok(a), None) => a,
+            (Err(e), _) => {
+                self.tally.failed += 1;
+                self.tally
+                    .first_error
+                    .get_or_insert_with(|| format!("frame {}: {e}", pos.index));
+                return Ok(());
+            }
+        };
+        let t = &mut self.tally;
+        for (acc, v) in t.stage_sum.iter_mut().zip(analysis.timings.values()) {
+            *acc += v;
+        }
+        let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
+        self.jsonl.write(&line)?;
+        t.timeline.push(TimelinePoint::of(&line));
+        *t.suggestions
+            .entry(analysis.suggestion.as_str())
+            .or_default() += 1;
+        let want_png = self.args.png_every > 0 && t.analysed.is_multiple_of(self.args.png_every);
+        if want_png || self.video.is_some() {
+            let mut canvas = to_bgr8(&result.frame)?;
+            let caption = format!("frame {}  {:.2} s", pos.index, pos.pts_ms / 1000.0);
+            annotate::draw(&mut canvas, analysis, &caption)?;
+            if want_png {
+                let path = self.out.frame_png(pos.index);
+                output::write_png(&path, &canvas)?;
+                t.frames_written.push(format!(
+                    "{}/{}",
+                    output::FRAMES_DIR,
+                    path.file_name().unwrap().to_string_lossy()
+                ));
+            }
+            if let Some(v) = self.video.as_mut() {
+                v.write(&canvas)?;
+            }
+        }
+        t.analysed += 1;
+        self.show_progress();
+        Ok(())
+    }
+
+    /// At most once a second, on a terminal only.
+    fn show_progress(&mut self) {
+        let Some(last) = self.last_progress else {
+            return;
+        };
+        if last.elapsed().as_secs_f64() >= 1.0 {
+            self.last_progress = Some(Instant::now());
+            let analysed = self.tally.analysed;
+            let fps = analysed as f64 / self.started.elapsed().as_secs_f64();
+            eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
+        }
+    }
+
+    /// Closes the guidance file and the video; what the frames added up to.
+    fn finish(self) -> Result<Tally> {
+        if self.last_progress.is_some() {
+            eprintln!();
+        }
+        self.jsonl.finish()?;
+        if let Some(v) = self.video {
+            v.finish()?;
+        }
+        Ok(self.tally)
+    }
+}
+
+/// Why the run is not complete; empty when it is.
+fn incomplete_reasons(
+    tally: &Tally,
+    stats: &DecodeStats,
+    failed_reads: u64,
+    info: &VideoInfo,
+    signal: Option<i32>,
+) -> Vec<String> {
+    let mut reasons = Vec::new();
+    if tally.failed > 0 {
+        reasons.push(format!(
+            "{} frame(s) failed; first: {}",
+            tally.failed,
+            tally.first_error.clone().unwrap_or_default()
+        ));
+    }
+    if failed_reads > 0 {
+        reasons.push(format!(
+            "{failed_reads} unreadable frame(s) skipped in the stream"
+        ));
+    }
+    if let Some(sig) = signal {
+        reasons.push(format!(
+            "interrupted by {} after {} decoded frame(s)",
+            interrupt::name(sig),
+            stats.decoded
+        ));
+    }
+    let seen = stats.last_index.map_or(0, |i| i + 1);
+    let reported = info.frames_reported;
+    if !stats.reached_end
+        && !stats.stopped
+        && reported > 0
+        && (seen as f64) < reported as f64 * REPORTED_FRAMES_SLACK - 1.0
+    {
+        reasons.push(format!(
+            "stream ended after {seen} of {reported} frames the container reports"
+        ));
+    }
+    reasons
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summary_of<'a>(
+    args: &GuideArgs,
+    params: &'a Params,
+    info: &'a VideoInfo,
+    tally: &Tally,
+    stats: &DecodeStats,
+    failed_reads: u64,
+    wall: f64,
+    reasons: &[String],
+    signal: Option<i32>,
+) -> Summary<'a> {
+    let complete = reasons.is_empty();
+    let analysed = tally.analysed;
+    Summary {
+        tool: ToolInfo {
+            name: "rovvision",
+            version: env!("CARGO_PKG_VERSION"),
+        },
+        input: info,
+        options: GuideOptions {
+            stride: args.stride,
+            start_s: args.start,
+            end_s: args.end,
+            png_every: args.png_every,
+            video_out: args.video_out,
+            params,
+        },
+        frames_decoded: stats.decoded,
+        frames_analysed: analysed,
+        frames_failed: tally.failed,
+        decode_failures: failed_reads,
+        suggestions: tally.suggestions.clone(),
+        wall_s: (wall * 1000.0).round() / 1000.0,
+        fps: if wall > 0.0 {
+            ((analysed as f64 / wall) * 100.0).round() / 100.0
+        } else {
+            0.0
+        },
+        stage_ms: StageTimings::NAMES
+            .iter()
+            .zip(tally.stage_sum)
+            .map(|(n, v)| {
+                (
+                    *n,
+                    ((v * 1000.0 / analysed.max(1) as f64) * 100.0).round() / 100.0,
+                )
+            })
+            .collect(),
+        complete,
+        interrupted: signal.is_some(),
+        incomplete_reason: (!complete).then(|| reasons.join("; ")),
+        outputs: Outputs {
+            guidance: GUIDANCE_FILE,
+            frames: tally.frames_written.clone(),
+            video: args.video_out.then_some("annotated.mp4"),
+            timeline: "timeline.png",
+            report: "report.html",
+        },
+    }
+}
+
+/// The key figures of the report page, in the order shown.
+fn report_facts(summary: &Summary, info: &VideoInfo) -> Vec<(String, String)> {
+    let mut facts = vec![
+        ("input".to_string(), info.path.clone()),
+        (
+            "video".to_string(),
+            format!(
+                "{}x{}, {:.2} frames/s, {}",
+                info.width, info.height, info.fps, info.codec
+            ),
+        ),
+        (
+            "frames".to_string(),
+            format!(
+                "{} decoded, {} analysed, {} failed",
+                summary.frames_decoded, summary.frames_analysed, summary.frames_failed
+            ),
+        ),
+        (
+            "run".to_string(),
+            format!("{:.1} s, {:.1} frames/s", summary.wall_s, summary.fps),
+        ),
+        (
+            "complete".to_string(),
+            summary
+                .incomplete_reason
+                .clone()
+                .map_or("yes".into(), |r| format!("no: {r}")),
+        ),
+    ];
+    facts.extend(
+        summary
+            .suggestions
+            .iter()
+            .map(|(k, v)| (format!("suggestion {k}"), v.to_string())),
+    );
+    facts
+}
+
+/// The closing lines on stderr and the exit code (README "Exit codes").
+fn exit_code(
+    args: &GuideArgs,
+    summary: &Summary,
+    out_dir: &Path,
+    wall: f64,
+    signal: Option<i32>,
+) -> i32 {
+    let analysed = summary.frames_analysed;
+    if !args.quiet {
+        eprintln!(
+            "rovvision: {analysed} frames analysed in {wall:.1} s ({:.1} frames/s) -> {}",
+            summary.fps,
+            out_dir.display()
+        );
+    }
+    if let Some(sig) = signal {
+        eprintln!(
+            "rovvision: interrupted: {analysed} frames analysed and written; summary marked incomplete"
+        );
+        interrupt::exit_code(sig)
+    } else if summary.complete {
+        exit::OK
+    } else {
+        eprintln!(
+            "rovvision: warning: incomplete: {}",
+            summary.incomplete_reason.as_deref().unwrap_or("")
+        );
+        exit::PARTIAL
+    }
+}
+
+#[derive(Serialize)]
+struct GuideOptions<'a> {
+    stride: u64,
+    start_s: Option<f64>,
+    end_s: Option<f64>,
+    png_every: u64,
+    video_out: bool,
+    params: &'a Params,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    tool: ToolInfo,
+    input: &'a VideoInfo,
+    options: GuideOptions<'a>,
+    frames_decoded: u64,
+    frames_analysed: u64,
+    frames_failed: u64,
+    decode_failures: u64,
+    suggestions: BTreeMap<&'static str, u64>,
+    wall_s: f64,
+    fps: f64,
+    /// Mean wall milliseconds per analysed frame, by stage.
+    stage_ms: BTreeMap<&'static str, f64>,
+    complete: bool,
+    /// Stopped by SIGINT/SIGTERM: the frames before it are all analysed.
+    interrupted: bool,
+    incomplete_reason: Option<String>,
+    outputs: Outputs,
+}
+
+#[derive(Serialize)]
+struct ToolInfo {
+    name: &'static str,
+    version: &'static str,
+}
+
+#[derive(Serialize)]
+struct Outputs {
+    guidance: &'static str,
+    frames: Vec<String>,
+    video: Option<&'static str>,
+    timeline: &'static str,
+    report: &'static str,
+}
+
+fn default_out_dir(video: &Path) -> PathBuf {
+    let stem = video
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "video".into());
+    PathBuf::from(format!("{stem}.rovvision"))
+}
