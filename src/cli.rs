@@ -44,14 +44,14 @@ pub enum Command {
     /// Compare two guide output folders frame by frame (guidance and annotated images); exit 1 on a difference.
     Diff(DiffArgs),
     /// List the departures from the thesis method: the names `--without` takes, why each departs, the test that pins it.
-    Departures,
+    Departures(ListArgs),
     /// List every analysis parameter: option, default, unit, valid range, scaling with the frame, group, meaning.
-    Params(ParamsArgs),
+    Params(ListArgs),
 }
 
 #[derive(Args, Debug)]
-pub struct ParamsArgs {
-    /// Print the table as Markdown (as docs/parameters.md holds it).
+pub struct ListArgs {
+    /// Print a Markdown table (as docs/parameters.md and docs/method.md hold it).
     #[arg(long)]
     pub markdown: bool,
 }

@@ -29,7 +29,7 @@ fn main() {
         Command::Sim(args) => commands::sim::sim(args),
         Command::Bench(args) => commands::bench::bench(args),
         Command::Diff(args) => commands::diff::diff(args),
-        Command::Departures => commands::departures(),
+        Command::Departures(args) => commands::departures(args),
         Command::Params(args) => commands::params(args),
         Command::Batch(args) => {
             rovvision::interrupt::install();

@@ -1,6 +1,6 @@
 //! The layering rules of docs/architecture.md, checked on the source: the
 //! image helpers know no stage, each stage imports only earlier stages
-//! (in the order of src/stages/mod.rs), and a stage outside its tests
+//! (in the order of `stages::ORDER`), and a stage outside its tests
 //! takes its own parameter group, never the whole `Params`.
 
 use std::fs;
@@ -13,13 +13,23 @@ fn src(path: &str) -> String {
     fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()))
 }
 
-/// The stage modules in the order the pipeline runs them.
+/// The stage modules in the order the pipeline runs them; every module
+/// of src/stages/ is in it.
 fn stage_order() -> Vec<String> {
-    src("stages/mod.rs")
+    let order: Vec<String> = rovvision::stages::ORDER
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut declared: Vec<String> = src("stages/mod.rs")
         .lines()
         .filter_map(|l| l.strip_prefix("pub mod "))
         .map(|l| l.trim_end_matches(';').to_string())
-        .collect()
+        .collect();
+    let mut sorted = order.clone();
+    sorted.sort();
+    declared.sort();
+    assert_eq!(sorted, declared, "stages::ORDER lists every stage once");
+    order
 }
 
 /// The code of a file before its test module.
@@ -51,7 +61,7 @@ fn no_stage_imports_a_later_stage() {
             let j = order.iter().position(|s| *s == used).unwrap();
             assert!(
                 j <= i,
-                "stage {stage} uses {used}, which runs after it (src/stages/mod.rs order)"
+                "stage {stage} uses {used}, which runs after it (stages::ORDER)"
             );
         }
     }

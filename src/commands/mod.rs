@@ -8,7 +8,7 @@ mod guide;
 pub mod sim;
 pub mod synth;
 
-use crate::cli::{FrameArgs, ParamsArgs};
+use crate::cli::{FrameArgs, ListArgs};
 use anyhow::{Context, Result};
 use opencv::imgcodecs;
 use opencv::prelude::*;
@@ -32,13 +32,18 @@ pub(crate) fn validated(params: Params) -> Result<Params> {
 }
 
 /// `rovvision departures`: the switches `--without` takes.
-pub fn departures() -> Result<i32> {
-    print_stdout(&rovvision::params::departures::markdown_table())?;
+pub fn departures(args: &ListArgs) -> Result<i32> {
+    let text = if args.markdown {
+        rovvision::params::departures::markdown_table()
+    } else {
+        rovvision::params::departures::plain_list()
+    };
+    print_stdout(&text)?;
     Ok(exit::OK)
 }
 
 /// `rovvision params`: every declared analysis parameter.
-pub fn params(args: &ParamsArgs) -> Result<i32> {
+pub fn params(args: &ListArgs) -> Result<i32> {
     let text = if args.markdown {
         rovvision::params::markdown_table()
     } else {

@@ -195,9 +195,20 @@ pub trait ParamGroup: Default + Clone {
 
 /// The clap argument of one declared parameter.
 pub fn arg_of<V: ParamValue>(spec: &ParamSpec) -> Arg {
+    let help = match spec.scaling {
+        Scaling::Fixed => spec.help.clone(),
+        Scaling::Area => format!(
+            "{} Stated at 720 rows; scales with the square of the frame height.",
+            spec.help
+        ),
+        _ => format!(
+            "{} Stated at 720 rows; scales with the frame height.",
+            spec.help
+        ),
+    };
     let arg = Arg::new(spec.name)
         .long(spec.flag.trim_start_matches("--").to_string())
-        .help(spec.help.clone())
+        .help(help)
         .help_heading(spec.group);
     if V::is_switch() {
         return arg.action(ArgAction::SetTrue);

@@ -62,7 +62,7 @@ departures! {
     Ridges = "ridges", numbers "19, 44", test "stages::profile::tests::a_thin_line_seen_from_its_flank_is_a_ridge_a_ringing_step_is_not";
     /// Long thin yellow or white blobs (beams, pipes) stay visible to the
     /// line stages; the thesis's mask erases them with the labels.
-    BeamsVisible = "beams-visible", numbers "25, 48", test "stages::interference::tests::yellow_beams_stay_visible_yellow_plates_are_masked";
+    BeamsVisible = "beams-visible", numbers "25", test "stages::interference::tests::yellow_beams_stay_visible_yellow_plates_are_masked";
     /// Video: a reference edge that jumps away from the edge tracked over
     /// the last frames gives way to a candidate that continues the track.
     TrackReference = "track-reference", numbers "24", test "temporal::tests::a_jump_away_from_the_track_takes_the_candidate_that_continues_it";
@@ -79,12 +79,12 @@ departures! {
     GrainMaskMedian = "grain-mask-median", numbers "47", test "stages::interference::tests::grain_in_dim_water_does_not_mask_the_frame";
     /// Isolated pixels and blobs smaller than a word are dropped from the
     /// interference mask before its dilation (marine snow, sensor noise).
-    MaskSpeckFilter = "mask-speck-filter", numbers "9", test "stages::interference::tests::snow_specks_go_text_words_stay";
+    MaskSpeckFilter = "mask-speck-filter", numbers "9, 48", test "stages::interference::tests::snow_specks_go_text_words_stay";
     /// Black bands at the frame's sides (pillar- and letterbox) are border.
     BlackBands = "black-bands", numbers "46", test "stages::interference::tests::black_bands_are_found_and_masked_dark_water_is_not_a_band";
     /// The label stage masks a 2 px border, not the lines' 10 px: plates cut
     /// by the frame's edge keep their text.
-    LabelBorder = "label-border", numbers "22", test "stages::labels::tests::dim_plate_cut_by_the_frame_beside_overlay_text_is_found";
+    LabelBorder = "label-border", numbers "30", test "stages::labels::tests::dim_plate_cut_by_the_frame_beside_overlay_text_is_found";
     /// Labels are also read on V's own shadow model and on grey: the
     /// thesis's closing(grey) - V reading vanishes under a colour cast.
     CastProofInk = "cast-proof-ink", numbers "23, 37", test "stages::labels::tests::dim_green_plate_on_a_blue_surface_of_the_same_value_is_found";
@@ -96,7 +96,7 @@ departures! {
     InkOverNoise = "ink-over-noise", numbers "39", test "stages::labels::tests::label_under_uneven_light_is_found";
     /// Isolated ink pixels are dropped: strokes are connected, noise specks
     /// are not.
-    InkSpecks = "ink-specks", numbers "39", test "stages::labels::tests::plain_plate_has_no_labels";
+    InkSpecks = "ink-specks", numbers "16", test "stages::labels::tests::plain_plate_has_no_labels";
     /// Text regions are where the blurred ink covers --label-density, not
     /// the thesis's histogram equalisation and Otsu.
     InkDensity = "ink-density", numbers "10, 16", test "stages::labels::tests::label_under_uneven_light_is_found";
@@ -181,7 +181,23 @@ impl Serialize for Departures {
     }
 }
 
-/// The departures as a Markdown table (the `departures` subcommand).
+/// The departures as plain text (the `departures` subcommand).
+pub fn plain_list() -> String {
+    let mut out = String::new();
+    for d in Departure::ALL {
+        out.push_str(&format!(
+            "{:<20} (departures {}) {}\n{:<20} pinned by {}\n",
+            d.name(),
+            d.numbers(),
+            d.reason(),
+            "",
+            d.test()
+        ));
+    }
+    out
+}
+
+/// The departures as a Markdown table (`departures --markdown`).
 pub fn markdown_table() -> String {
     let mut out = String::from("| switch | departures | why | pinned by |\n|---|---|---|---|\n");
     for d in Departure::ALL {

@@ -165,9 +165,9 @@ param_group! {
         /// Overlay text is masked in bands this fraction of the height at
         /// the top and bottom.
         overlay_band: f64 = 0.12, Check::Closed(0.0, 0.5), Scaling::Fixed, "height";
-        /// Overlay strokes are at least this bright on (S-H)+(V-S): white
-        /// text is well above coloured plates, 60 below the line mask's
-        /// default threshold.
+        /// Overlay strokes are at least this bright on V-S (white): the
+        /// anti-aliased strokes of small overlay text fall below the line
+        /// mask's 200; in the bands any near-white stroke is overlay.
         overlay_threshold: f64 = 140.0, Check::Closed(0.0, 255.0), Scaling::Fixed, "level";
         /// Overlay text strokes are narrower than this, px (white top-hat
         /// kernel): wider bright areas are the scene.
@@ -435,15 +435,20 @@ pub fn plain_table() -> String {
             group = s.group;
             out.push_str(&format!("\n{group}:\n"));
         }
-        let default = s.default.as_deref().unwrap_or("none");
+        let default = match (&s.default, s.unit) {
+            (None, _) => "no default".to_string(),
+            (Some(d), "") => d.clone(),
+            (Some(d), unit) => format!("{d} {unit}"),
+        };
+        let scales = match s.scaling {
+            declare::Scaling::Fixed => String::new(),
+            other => format!("; scales {}", other.describe()),
+        };
         out.push_str(&format!(
-            "  {:<26} {:>8} {:<8} {}; {}; scales {}\n",
+            "  {}  [{default}; {}{scales}]\n      {}\n",
             s.flag,
-            default,
-            s.unit,
-            s.help,
             s.check.describe(),
-            s.scaling.describe()
+            s.help
         ));
     }
     out.trim_start().to_string()

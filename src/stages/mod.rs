@@ -1,7 +1,7 @@
-//! Pipeline stages, in the order the pipeline runs them. Each has a typed
-//! input and output and its own tests, takes only its own parameter group
-//! (`crate::params`), and imports only earlier stages and the shared
-//! helpers below them (`crate::imaging`, `crate::geometry`).
+//! Pipeline stages. Each has a typed input and output and its own tests,
+//! takes only its own parameter group (`crate::params`), and imports only
+//! earlier stages in [`ORDER`] and the shared helpers below them
+//! (`crate::imaging`, `crate::geometry`); `tests/layering.rs` checks it.
 
 pub mod classify;
 pub mod edges;
@@ -17,3 +17,22 @@ pub mod rotation;
 pub mod suggestion;
 pub mod translation;
 pub mod vanishing;
+
+/// The stages in the order the pipeline runs them (the module list above
+/// is sorted by rustfmt). A stage may use the stages before it.
+pub const ORDER: [&str; 14] = [
+    "preprocess",
+    "overlay",
+    "interference",
+    "edges",
+    "hough",
+    "merge",
+    "refine",
+    "classify",
+    "labels",
+    "profile",
+    "rotation",
+    "vanishing",
+    "translation",
+    "suggestion",
+];
