@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""Prints the Markdown tables of docs/results.md from the JSON files in
+this folder (written by `rovvision eval --json` and `rovvision bench
+--json`): python3 docs/results/tables.py [DIR]."""
+import json
+import os
+import sys
+
+DIR = sys.argv[1] if len(sys.argv) > 1 else os.path.dirname(os.path.abspath(__file__))
+SCENARIOS = ["corner_orbit", "label_closeup", "lateral_sweep", "open_water", "random_walk", "rotation_sweep"]
+EVALS = [  # (file, set, method)
+    ("eval-7373.json", "7373", "default"),
+    ("eval-7373-thesis.json", "7373", "`--thesis-method`"),
+    ("eval-2468.json", "2468", "default"),
+    ("eval-2468-thesis.json", "2468", "`--thesis-method`"),
+]
+BENCHES = [("bench-7373-random-walk.json", "default"), ("bench-7373-random-walk-thesis.json", "`--thesis-method`")]
+
+
+def pct(v):
+    return "-" if v is None else f"{100 * v:.1f}%"
+
+
+def num(v):
+    return "-" if v is None else f"{v:.2f}"
+
+
+def turn(m):
+    return "-" if m["turn_accuracy"] is None else f"{pct(m['turn_accuracy'])} ({pct(m['turn_coverage'])})"
+
+
+def labels(m):
+    if m["label_tp"] + m["label_fp"] + m["label_fn"] == 0:
+        return "-"
+    return f"{pct(m['label_precision'])}/{pct(m['label_recall'])}/{pct(m['label_f1'])}"
+
+
+def faint(m):
+    return f"{m['label_faint_hits']}/{m['label_faint']}" if m["label_faint"] else "-"
+
+
+def row(m):
+    return [turn(m), num(m["yaw_mae_deg"]), pct(m["hold_accuracy"]), pct(m["sway_accuracy"]),
+            labels(m), faint(m), pct(m["false_structure_rate"])]
+
+
+def load(name):
+    path = os.path.join(DIR, name)
+    return json.load(open(path)) if os.path.exists(path) else None
+
+
+def md(header, rows):
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+METRICS = ["turn acc (cov)", "yaw MAE deg", "hold", "sway", "label P/R/F1", "faint found", "false structure"]
+
+print("### Headline\n")
+rows = []
+for f, s, method in EVALS:
+    e = load(f)
+    if e:
+        o = e["overall"]
+        r = row(o)
+        if o["yaw_mae_deg"] is not None:
+            r[1] += f" ({o['yaw_frames']} frames)"
+        rows.append([s, method] + r)
+print(md(["set", "method"] + METRICS, rows))
+for f, s, method in EVALS:
+    e = load(f)
+    if not e:
+        continue
+    print(f"\n### Set {s}, {method.strip('`')} (`{f}`)\n")
+    rows = [[sc] + row(e["scenarios"][sc]) for sc in SCENARIOS if sc in e["scenarios"]]
+    rows.append(["all"] + row(e["overall"]))
+    print(md(["scenario"] + METRICS, rows))
+print("\n### Speed\n")
+rows = []
+for f, method in BENCHES:
+    b = load(f)
+    if not b:
+        continue
+    v = b["video"]
+    for p in b["passes"]:
+        rows.append([f"`{f}`", method, p["name"], str(p["threads"]),
+                     "-" if p["name"].startswith("decode") else f"{p['analysis_height']}/{p['label_height']}",
+                     str(p["frames"]), f"{p['fps']:.1f}", f"{p['fps'] / b['decode_fps']:.2f}",
+                     f"{p['cpu_ms_per_frame']:.1f}", f"{p['peak_rss_mb']:.0f}"])
+print(md(["file", "method", "pass", "threads", "rows lines/labels", "frames", "frames/s",
+          "x decode-only (mean)", "CPU ms/frame", "peak MB"], rows))
+print()
+stages = None
+cols = []
+for f, method in BENCHES:
+    b = load(f)
+    if not b:
+        continue
+    g = [p for p in b["passes"] if p["name"] == "guide"][0]
+    stages = list(g["stage_ms"].keys()) if stages is None else stages
+    cols.append((method, g["stage_ms"]))
+if cols:
+    order = ["preprocess", "line_mask", "edges", "hough", "merge_refine_classify", "guidance", "labels"]
+    print(md(["stage (wall ms per frame, per worker)"] + [c[0] for c in cols],
+             [[s] + [f"{c[1][s]:.2f}" for c in cols] for s in order]))
