@@ -4,12 +4,12 @@ use crate::geometry::{Camera, PixelScale, Point};
 use crate::params::{Departure, FrameSizes, Params};
 use crate::stages::classify::{classify_merged, EdgeEvidence};
 use crate::stages::edges::edge_map;
-use crate::stages::hough::hough_lines;
+use crate::stages::hough::{hough_lines, VotedLine};
 use crate::stages::interference::interference_mask;
 use crate::stages::labels::{detect_labels, LabelBox, LabelConfig};
 use crate::stages::merge::{merge_duplicates, MergeTolerance};
 use crate::stages::overlay::overlay_mask;
-use crate::stages::preprocess::{preprocess, to_bgr8};
+use crate::stages::preprocess::{preprocess, to_bgr8, Preprocessed};
 use crate::stages::refine::{RefineConfig, Segment};
 use crate::stages::rotation::{
     estimate_rotation, maneuver, reference_candidates, reference_line, surface_edges,
@@ -301,7 +301,6 @@ impl Pipeline {
         trace: &mut dyn Trace,
     ) -> Result<FrameAnalysis> {
         let p = &self.params;
-        let on = |d| p.departures.on(d);
         let mut t = StageTimings::default();
         let mut clock = started;
         let mut lap = |slot: &mut f64| {
@@ -309,27 +308,18 @@ impl Pipeline {
             *slot = (now - clock).as_secs_f64();
             clock = now;
         };
-        let show = trace.wants_images();
         let pre = preprocess(bgr)?;
         lap(&mut t.preprocess);
         let (w, h) = (pre.width, pre.height);
         let fp = p.for_frame(w, h);
         let camera = Camera::from_hfov(w, h, p.camera.hfov_deg, p.camera.tilt_deg);
-        if show {
-            trace.image(trace_images::ANALYSED, bgr)?;
-        }
 
-        let overlay = overlay_mask(&pre, &p.overlay, &fp.overlay, p.departures)?;
-        let mut line_mask = Mat::default();
-        opencv::core::bitwise_and_def(
-            &interference_mask(&pre, &p.mask, &fp.mask, p.departures)?,
-            &overlay,
-            &mut line_mask,
-        )?;
+        let (overlay, line_mask) = self.masks(&pre, &fp)?;
         lap(&mut t.line_mask);
         let edges = edge_map(&pre, &line_mask, &p.edges, &fp.edges, p.departures)?;
         lap(&mut t.edges);
-        if show {
+        if trace.wants_images() {
+            trace.image(trace_images::ANALYSED, bgr)?;
             trace.image(trace_images::OVERLAY_MASK, &overlay)?;
             trace.image(trace_images::LINE_MASK, &line_mask)?;
             trace.image(trace_images::EDGES, &edges.edges)?;
@@ -343,29 +333,10 @@ impl Pipeline {
                 rho_px: fp.lines.merge_rho,
             },
         );
-        let refined = on(Departure::RefineLines);
+        let refined = p.departures.on(Departure::RefineLines);
         let edge_points = if refined { edges.points()? } else { Vec::new() };
-        let observed = |pt: Point| {
-            let (x, y) = (pt.x.round(), pt.y.round());
-            x >= 0.0
-                && y >= 0.0
-                && x < w as f64
-                && y < h as f64
-                && line_mask
-                    .at_2d::<u8>(y as i32, x as i32)
-                    .is_ok_and(|v| *v > 0)
-        };
-        let evidence = EdgeEvidence {
-            points: &edge_points,
-            config: RefineConfig {
-                tolerance_px: fp.lines.refine_tolerance,
-                max_gap_px: fp.lines.refine_gap,
-                min_support: (fp.lines.hough_votes as usize / 2).max(MIN_REFINE_SUPPORT),
-                max_turn_rad: MAX_REFINE_TURN_DEG.to_radians(),
-            },
-            size: (w as f64, h as f64),
-            observed: &observed,
-        };
+        let observed = |pt: Point| visible(&line_mask, pt);
+        let evidence = self.evidence(&edge_points, &fp, &observed);
         let evidence = refined.then_some(&evidence);
         let lines = classify_merged(&merged, evidence, (w as f64, h as f64));
         lap(&mut t.merge_refine_classify);
@@ -376,50 +347,109 @@ impl Pipeline {
         };
         lap(&mut t.labels);
 
-        let surface = surface_edges(
-            &lines,
-            &pre.gray,
-            &labels,
-            SurfaceRules {
-                ridges: on(Departure::Ridges),
-                label_lines: on(Departure::LabelLines),
-                scale: fp.scale,
-            },
-        );
-        let min_length = refined.then_some(p.guidance.reference_min_length * w as f64);
-        let candidates: Vec<ClassifiedLine> = reference_candidates(&surface, min_length)
-            .into_iter()
-            .copied()
-            .collect();
-        let rotation = reference_line(&surface, min_length, &camera, REFERENCE_FAMILY_DEG)
-            .map(|r| estimate_rotation(r, &camera, p.guidance.yaw_tolerance_deg));
-        let maneuver = rotation
-            .as_ref()
-            .map(|r| maneuver(r, p.guidance.maneuver_sway_m));
-        let robust = on(Departure::RobustVanishingPoint);
-        let vanishing_point = vanishing_point(&lines, &hough, evidence, &camera, robust);
-        let translation = rotation
-            .as_ref()
-            .map(|r| self.translation_of(r, &lines, &camera, &fp));
+        let g = self.guidance(&pre, &lines, &hough, &labels, evidence, &camera, &fp);
         lap(&mut t.guidance);
-        let suggestion = suggest(rotation.as_ref(), translation.as_ref());
-
+        let suggestion = suggest(g.rotation.as_ref(), g.translation.as_ref());
         Ok(FrameAnalysis {
             width: w,
             height: h,
             camera,
             hough_count: hough.len(),
             lines,
-            candidates,
+            candidates: g.candidates,
             reference_from_track: false,
-            rotation,
-            maneuver,
-            vanishing_point,
-            translation,
+            rotation: g.rotation,
+            maneuver: g.maneuver,
+            vanishing_point: g.vanishing_point,
+            translation: g.translation,
             labels,
             suggestion,
             timings: t,
         })
+    }
+
+    /// The overlay-text keep-mask (also the label stage's) and the line
+    /// stages' keep-mask: burned-in overlay text is masked for the lines
+    /// too, as thin strokes of small text can slip through the thesis
+    /// mask's blob filters, and a line of text is a long horizontal edge.
+    fn masks(&self, pre: &Preprocessed, fp: &FrameSizes) -> Result<(Mat, Mat)> {
+        let p = &self.params;
+        let overlay = overlay_mask(pre, &p.overlay, &fp.overlay, p.departures)?;
+        let mut line_mask = Mat::default();
+        opencv::core::bitwise_and_def(
+            &interference_mask(pre, &p.mask, &fp.mask, p.departures)?,
+            &overlay,
+            &mut line_mask,
+        )?;
+        Ok((overlay, line_mask))
+    }
+
+    /// What refinement fits lines to: the edge pixels and where the edge
+    /// detector could see.
+    fn evidence<'a>(
+        &self,
+        points: &'a [Point],
+        fp: &FrameSizes,
+        observed: &'a dyn Fn(Point) -> bool,
+    ) -> EdgeEvidence<'a> {
+        EdgeEvidence {
+            points,
+            config: RefineConfig {
+                tolerance_px: fp.lines.refine_tolerance,
+                max_gap_px: fp.lines.refine_gap,
+                min_support: (fp.lines.hough_votes as usize / 2).max(MIN_REFINE_SUPPORT),
+                max_turn_rad: MAX_REFINE_TURN_DEG.to_radians(),
+            },
+            size: (fp.width as f64, fp.height as f64),
+            observed,
+        }
+    }
+
+    /// The guidance stages: the reference edge among the surface edges,
+    /// rotation and manoeuvre, the vanishing point, the lateral target.
+    #[allow(clippy::too_many_arguments)]
+    fn guidance(
+        &self,
+        pre: &Preprocessed,
+        lines: &[ClassifiedLine],
+        hough: &[VotedLine],
+        labels: &[LabelBox],
+        evidence: Option<&EdgeEvidence>,
+        camera: &Camera,
+        fp: &FrameSizes,
+    ) -> Guidance {
+        let p = &self.params;
+        let on = |d| p.departures.on(d);
+        let surface = surface_edges(
+            lines,
+            &pre.gray,
+            labels,
+            SurfaceRules {
+                ridges: on(Departure::Ridges),
+                label_lines: on(Departure::LabelLines),
+                scale: fp.scale,
+            },
+        );
+        let min_length =
+            on(Departure::RefineLines).then_some(p.guidance.reference_min_length * fp.width as f64);
+        let candidates = reference_candidates(&surface, min_length)
+            .into_iter()
+            .copied()
+            .collect();
+        let rotation = reference_line(&surface, min_length, camera, REFERENCE_FAMILY_DEG)
+            .map(|r| estimate_rotation(r, camera, p.guidance.yaw_tolerance_deg));
+        let robust = on(Departure::RobustVanishingPoint);
+        Guidance {
+            candidates,
+            maneuver: rotation
+                .as_ref()
+                .map(|r| maneuver(r, p.guidance.maneuver_sway_m)),
+            vanishing_point: vanishing_point(lines, hough, evidence, camera, robust),
+            translation: rotation
+                .as_ref()
+                .map(|r| self.translation_of(r, lines, camera, fp)),
+            rotation,
+        }
     }
 
     /// The lateral target of `rotation`'s reference edge (SPEC section 4).
@@ -461,6 +491,26 @@ impl Pipeline {
         a.rotation = Some(rotation);
         a.reference_from_track = true;
     }
+}
+
+/// What the guidance stages found in one frame.
+struct Guidance {
+    candidates: Vec<ClassifiedLine>,
+    rotation: Option<Rotation>,
+    maneuver: Option<Maneuver>,
+    vanishing_point: Option<Point>,
+    translation: Option<Translation>,
+}
+
+/// Whether `pt` lies in the frame where `mask` is set (visible to the
+/// edge detector).
+fn visible(mask: &Mat, pt: Point) -> bool {
+    let (x, y) = (pt.x.round(), pt.y.round());
+    x >= 0.0
+        && y >= 0.0
+        && x < mask.cols() as f64
+        && y < mask.rows() as f64
+        && mask.at_2d::<u8>(y as i32, x as i32).is_ok_and(|v| *v > 0)
 }
 
 /// Refinement keeps Hough's line when fewer edge pixels than this (or half
