@@ -3,7 +3,7 @@
 //!     cargo run --release --example make_fixture -- fixtures/module_sweep.mp4
 //!     cargo run --release --example make_fixture -- /tmp/sweep1080.mp4 --height 1080
 //!
-//! Writes VIDEO and VIDEO with extension .gt.jsonl (SPEC section 6). The
+//! Writes VIDEO and VIDEO with extension .gt.jsonl (docs/format.md section 7). The
 //! trajectory: a rotation sweep (psi +12 to -12 degrees), a lateral sweep
 //! (-0.6 to +0.6 m) square on, then a squared-up, centred hold.
 

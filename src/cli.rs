@@ -179,7 +179,7 @@ pub struct EvalArgs {
     /// A directory made by `synth`: analyse each <scenario>.mp4 there and score it against <scenario>.gt.jsonl.
     #[arg(long, conflicts_with_all = ["truth", "guidance"])]
     pub set: Option<PathBuf>,
-    /// Ground-truth JSONL (SPEC section 6); pairs with the --guidance of the same position.
+    /// Ground-truth JSONL (docs/format.md section 7); pairs with the --guidance of the same position.
     #[arg(long)]
     pub truth: Vec<PathBuf>,
     /// guidance.jsonl of a `guide` run (or its output directory).

@@ -1,4 +1,4 @@
-//! Scores guidance lines (SPEC section 5) against ground-truth lines.
+//! Scores guidance lines (docs/format.md section 4) against ground-truth lines.
 //!
 //! Both inputs are JSONL, joined on the integer field `"frame"`. Guidance is
 //! read leniently: it is the output under test, so a malformed or missing

@@ -1,4 +1,4 @@
-//! Lines in Hough normal form and the pinhole camera of SPEC section 1.
+//! Lines in Hough normal form and the pinhole camera of docs/format.md section 2.
 
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -57,7 +57,7 @@ impl PixelScale {
 }
 
 /// A line `x cos(theta) + y sin(theta) = rho`, kept normalised to
-/// `rho >= 0`, `theta in [0, 2 pi)` (SPEC section 2).
+/// `rho >= 0`, `theta in [0, 2 pi)` (docs/format.md section 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Line {
     pub rho: f64,
@@ -65,7 +65,7 @@ pub struct Line {
 }
 
 impl Line {
-    /// Normalises any `(rho, theta)` pair to SPEC's form.
+    /// Normalises any `(rho, theta)` pair to the normal form of docs/format.md.
     pub fn new(rho: f64, theta: f64) -> Self {
         let (mut rho, mut theta) = (rho, theta);
         if rho < 0.0 {
@@ -135,7 +135,7 @@ impl Line {
         }
     }
 
-    /// SPEC's `image_angle_deg`: `90 - theta` (theta in `[0, 180)`), in
+    /// The `image_angle_deg` of docs/format.md: `90 - theta` (theta in `[0, 180)`), in
     /// `(-90, 90]`, positive when the line rises to the right.
     pub fn image_angle_deg(&self) -> f64 {
         let a = 90.0 - self.orientation().to_degrees();
@@ -203,7 +203,7 @@ pub fn orientation_difference(a: f64, b: f64) -> f64 {
     d.min(PI - d)
 }
 
-/// Pinhole camera tilted down by `tilt` with zero roll (SPEC section 1).
+/// Pinhole camera tilted down by `tilt` with zero roll (docs/format.md section 2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub width: f64,
@@ -235,14 +235,14 @@ impl Camera {
     }
 
     /// Yaw error (degrees) of a line that is the image of a horizontal world
-    /// edge, by SPEC section 4: where the line meets the horizon row fixes the
+    /// edge, by docs/format.md section 2: where the line meets the horizon row fixes the
     /// edge's direction in the horizontal plane.
     pub fn psi_deg(&self, line: &Line) -> f64 {
         let p0 = line.foot();
         let (dx, dy) = line.direction();
         let n = (p0.x - self.cx) * dy + (self.horizon_row() - p0.y) * dx;
         // atan2 keeps the result finite for N = 0; folding into (-90, 90]
-        // makes it independent of the direction's sign, as SPEC's atan is.
+        // makes it independent of the direction's sign, as the format's atan is.
         let mut psi = (self.f * dy).atan2(n * self.tilt_rad.cos());
         if psi > FRAC_PI_2 {
             psi -= PI;

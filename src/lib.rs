@@ -1,8 +1,8 @@
 //! rovvision: line-feature visual guidance and valve-label detection for
-//! ROV dive video, after Chen (NTNU 2018), with the geometry of SPEC.md.
+//! ROV dive video, after Chen (NTNU 2018), with the geometry and output of docs/format.md.
 //!
 //! The library is a chain of small stages ([`stages`]) run per frame by
-//! [`pipeline::Pipeline`]; [`report`] turns an analysis into SPEC's JSON,
+//! [`pipeline::Pipeline`]; [`report`] turns an analysis into the guidance JSON (docs/format.md),
 //! [`annotate`] draws it, [`video`] and [`output`] handle files, and
 //! [`scene`] renders synthetic test scenes with known geometry.
 

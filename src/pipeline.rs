@@ -452,7 +452,7 @@ impl Pipeline {
         }
     }
 
-    /// The lateral target of `rotation`'s reference edge (SPEC section 4).
+    /// The lateral target of `rotation`'s reference edge (docs/format.md section 4).
     fn translation_of(
         &self,
         rotation: &Rotation,

@@ -1,4 +1,4 @@
-//! SPEC section 5's per-frame JSON object ("guidance line").
+//! docs/format.md section 4's per-frame JSON object ("guidance line").
 
 use crate::pipeline::FrameAnalysis;
 use crate::stages::rotation::Direction;
@@ -43,7 +43,7 @@ pub struct GuidanceLine {
     #[serde(default = "no_suggestion")]
     pub suggestion: Suggestion,
     /// Present (true) when the reference edge was chosen to continue the
-    /// edge tracked over the previous video frames (not in SPEC's list:
+    /// edge tracked over the previous video frames (not in the format's base list:
     /// an added field, absent from older lines).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub reference_from_track: bool,

@@ -1,5 +1,5 @@
 //! Synthetic subsea-module scenes with known geometry, for the fixture
-//! clip and the tests. The camera follows SPEC section 1; the vehicle
+//! clip and the tests. The camera follows docs/format.md section 2; the vehicle
 //! frame is (right, forward, up) with the camera at its origin.
 
 use crate::geometry::{bounding_box, Camera, Point as P};
@@ -224,7 +224,7 @@ pub fn render(spec: &SceneSpec) -> Result<(Mat, SceneTruth)> {
     Ok((out, truth))
 }
 
-/// The camera of SPEC section 1, placed so that the facing top edge's
+/// The camera of docs/format.md section 2, placed so that the facing top edge's
 /// midpoint lies `lateral_m` to starboard and `standoff_m` ahead, and the
 /// module turned by `psi_deg`.
 fn projector(spec: &SceneSpec) -> Projector {

@@ -1,4 +1,4 @@
-//! `rovvision frame` end to end: SPEC's worked example and its mirror; bad and odd inputs are in tests/bad_input.rs.
+//! `rovvision frame` end to end: the worked example of docs/format.md and its mirror; bad and odd inputs are in tests/bad_input.rs.
 
 mod common;
 
@@ -29,7 +29,7 @@ fn spec_worked_example_gives_plus_ten_degrees() {
     let img = face_below_edge(1280, 720, (101, 132), (869, 69));
     let v = frame_json(&img, &["--hfov-deg", &hfov, "--tilt-deg", "45"]);
     let psi = v["rotation"]["psi_deg"].as_f64().unwrap();
-    eprintln!("SPEC worked example: psi = {psi}");
+    eprintln!("worked example: psi = {psi}");
     assert!((psi - 10.0).abs() <= 0.5, "psi {psi}");
     assert_eq!(v["rotation"]["direction"], "left");
     assert_eq!(v["suggestion"], "rotate_left");
@@ -47,7 +47,7 @@ fn spec_worked_example_mirror_gives_minus_ten_degrees() {
     let img = face_below_edge(1280, 720, (411, 69), (1179, 132));
     let v = frame_json(&img, &["--hfov-deg", &hfov]);
     let psi = v["rotation"]["psi_deg"].as_f64().unwrap();
-    eprintln!("SPEC worked example, mirrored: psi = {psi}");
+    eprintln!("worked example, mirrored: psi = {psi}");
     assert!((psi + 10.0).abs() <= 0.5, "psi {psi}");
     assert_eq!(v["suggestion"], "rotate_right");
     assert_eq!(v["maneuver"]["sway"], "left");

@@ -6,7 +6,7 @@
 //! For every image, `Pipeline::analyze` returns `Ok` (it is documented to
 //! take any size, depth and channel count: nothing here is a reason to
 //! fail, so an `Err` fails the test like a panic does), every number in
-//! the analysis is finite, the SPEC JSON line has no null where a number
+//! the analysis is finite, the guidance JSON line has no null where a number
 //! belongs, and every label box lies inside the frame.
 //!
 //! CI runs 64 cases. A longer run, in release mode:
@@ -319,7 +319,7 @@ fn assert_finite(a: &FrameAnalysis) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-/// Nulls only where SPEC allows them (the optional top-level objects).
+/// Nulls only where the format allows them (the optional top-level objects).
 fn assert_no_stray_null(v: &Value, path: &str) -> Result<(), TestCaseError> {
     match v {
         Value::Null => prop_assert!(

@@ -1,6 +1,6 @@
 //! This tool's departures from the thesis method, each a named switch.
 //!
-//! Every rule that changes what the thesis's listing (with SPEC's fixes)
+//! Every rule that changes what the thesis's listing (with its bugs fixed)
 //! would compute, and that a user may want to ablate, is one
 //! [`Departure`]. All are on by default; `--thesis-method` turns all off and
 //! `--without NAME` one at a time, so each can be measured alone. Fixes of
@@ -140,7 +140,7 @@ impl Departures {
         Departures { bits }
     }
 
-    /// None: the thesis method (with SPEC's fixes of the listing's bugs).
+    /// None: the thesis method (with the listing's bugs fixed).
     pub fn none() -> Self {
         Departures { bits: 0 }
     }

@@ -21,7 +21,7 @@ use serde::Serialize;
 pub const REFERENCE_HEIGHT: f64 = 720.0;
 
 param_group! {
-    /// The camera model (SPEC section 4: pinhole, zero roll).
+    /// The camera model (docs/format.md section 2: pinhole, zero roll).
     pub struct CameraParams, heading "Camera" {
         /// Camera horizontal field of view, degrees. Sets f = (w/2)/tan(hfov/2).
         hfov_deg: f64 = 60.0, Check::Open(0.0, 180.0), Scaling::Fixed, "deg";

@@ -1,4 +1,4 @@
-//! Six-way line classification (thesis section 2.6.6, SPEC section 2 table).
+//! Six-way line classification (thesis section 2.6.6, docs/format.md section 3 table).
 
 use super::merge::MergedLine;
 use super::refine::{refine, RefineConfig, Segment};
@@ -39,7 +39,7 @@ pub fn classify(line: &Line) -> Option<LineClass> {
     } else if (-1.0..-K).contains(&c) && (0.0..=K).contains(&s) {
         6
     } else if c >= 0.0 && s >= 0.0 {
-        // SPEC's 0.707 leaves a sliver around 45 degrees between classes
+        // The 0.707 of the class table leaves a sliver around 45 degrees between classes
         // 1 and 5 (and 3/4, 2/6) uncovered: a boundary tie, so the lower class.
         1
     } else if c >= 0.0 {

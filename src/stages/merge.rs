@@ -1,4 +1,4 @@
-//! Duplicate-line merging (thesis section 3.1.3, SPEC section 2).
+//! Duplicate-line merging (thesis section 3.1.3, docs/format.md section 3).
 //!
 //! Two lines are duplicates when their normals differ by at most
 //! `theta_tol` and their `rho` by at most `rho_tol`, or when their normals

@@ -4,7 +4,7 @@
 //! Hough quantises theta to 1 degree, which the camera model turns into
 //! about 2 degrees of yaw; a total-least-squares fit over the supporting
 //! edge pixels recovers sub-degree accuracy. The segment's ends are also
-//! what the lateral target (SPEC section 4) needs: the midpoint of the
+//! what the lateral target (docs/format.md section 4) needs: the midpoint of the
 //! reference edge, not of an infinite line.
 
 use crate::geometry::{orientation_difference, Line, Point};

@@ -1,4 +1,4 @@
-//! Reference line and rotation (thesis step 1, SPEC section 4).
+//! Reference line and rotation (thesis step 1, docs/format.md section 4).
 
 pub use super::classify::ClassifiedLine;
 use super::labels::LabelBox;

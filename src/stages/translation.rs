@@ -1,4 +1,4 @@
-//! Lateral target: the midpoint of the reference edge (SPEC section 4).
+//! Lateral target: the midpoint of the reference edge (docs/format.md section 4).
 
 use super::refine::Segment;
 use super::rotation::{ClassifiedLine, Direction, Rotation};
@@ -430,7 +430,7 @@ pub struct TargetFrame {
     pub refined: bool,
 }
 
-/// The lateral target of the reference edge (SPEC section 4), with its
+/// The lateral target of the reference edge (docs/format.md section 4), with its
 /// clipped ends extended to corners where structure lines show them. The
 /// steps: the beam's extent, corners, faded ends, the open end.
 pub fn lateral_target(

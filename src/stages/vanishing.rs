@@ -1,4 +1,4 @@
-//! Vanishing point of the near-vertical structure lines (SPEC section 4).
+//! Vanishing point of the near-vertical structure lines (docs/format.md section 4).
 
 use super::classify::{classify, ClassifiedLine, EdgeEvidence};
 use super::hough::VotedLine;
@@ -319,7 +319,7 @@ fn robust_direction(
 /// with a focal length of their spread, without the roll prior. Near-
 /// vertical classes also hold receding top edges, clutter and texture that
 /// meet elsewhere, so a plain least-squares point of all of them is not the
-/// vertical one. Departure from SPEC's plain least squares, which is the
+/// vertical one. Departure from the format's plain least squares, which is the
 /// special case of all lines agreeing.
 /// `horizon`: an image row and a band around it to reject.
 pub fn robust_intersection(
@@ -349,7 +349,7 @@ pub fn robust_intersection(
     )
 }
 
-/// Scale of the zero-roll prior (SPEC section 1 assumes zero roll): a
+/// Scale of the zero-roll prior (docs/format.md section 2 assumes zero roll): a
 /// direction leaning by this much from the image's vertical centre plane
 /// counts half. Weak: it only decides between families, a vehicle rolled by
 /// a few degrees still finds its vertical.
@@ -358,9 +358,9 @@ pub const ROLL_PRIOR_DEG: f64 = 10.0;
 /// Agreement tolerance of a segment with a vanishing direction.
 pub const VERTICAL_TOL_DEG: f64 = 2.0;
 
-/// Vanishing point of the vertical structure (SPEC section 4) with the
+/// Vanishing point of the vertical structure (docs/format.md section 4) with the
 /// camera: the robust estimate on the camera's sphere of directions, with
-/// the zero-roll prior of SPEC's camera model and the horizon row (where
+/// the zero-roll prior of the camera model and the horizon row (where
 /// horizontal edges meet, never verticals) rejected. No prior on the tilt:
 /// the tilt moves the point along the centre line, and a camera level
 /// rather than tilted as configured must still find its vertical.
@@ -412,7 +412,7 @@ pub fn refine_vertical_vanishing_point(
 /// The vertical vanishing point of the frame's near-vertical lines. With
 /// `robust` (departure `robust-vp`) the estimate on the camera's sphere of
 /// directions, refined (with `evidence`, departure `refine-lines`) on every
-/// near-vertical Hough line fitted to its own edge; without, SPEC's
+/// near-vertical Hough line fitted to its own edge; without, the
 /// least-squares intersection of classes 4-6.
 pub fn vanishing_point(
     lines: &[ClassifiedLine],
@@ -586,7 +586,7 @@ mod tests {
 
     #[test]
     fn module_side_edges_meet_below_a_tilted_camera() {
-        // SPEC camera at 45 degrees over a 3.02 m module: its four side
+        // The camera of docs/format.md at 45 degrees over a 3.02 m module: its four side
         // edges meet at (cx, cy + f / tan(tilt)); the top edges that recede
         // meet on the horizon row and must not win although they are more.
         let cam = Camera::from_hfov(1280, 720, 60.0, 45.0);

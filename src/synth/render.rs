@@ -21,7 +21,7 @@ const LABEL_INK_GREY: f64 = 18.0;
 
 /// A label whose text stands fewer grey levels above its plate than this
 /// (see [`text_contrast`]) is not visible: it goes into `faint_labels`.
-/// SPEC's truth holds visible labels only; in view alone was too loose: a
+/// The ground truth holds visible labels only; in view alone was too loose: a
 /// plate beyond the spotlight, deep in the haze, was a label to find. On
 /// the tuning sets (1038 labels in view) the tool found 0 of 27 below 4
 /// levels, 29 of 123 at 4-6, 11 of 31 at 6-8, 88 of 110 at 8-12 and 99%
@@ -183,7 +183,7 @@ pub struct Truth {
     /// misses, and a detection of one is not a false label.
     pub faint_labels: Vec<[i32; 4]>,
     /// Which side the truth refers to: of the camera-facing sides whose top
-    /// edge shows, the one whose edge is closest to the image horizontal (SPEC).
+    /// edge shows, the one whose edge is closest to the image horizontal (docs/format.md).
     pub side: &'static str,
     pub hfov_deg: f64,
     pub tilt_deg: f64,
@@ -846,7 +846,7 @@ struct SideView {
     tilt: f64,
 }
 
-/// SPEC: the reference is, of the camera-facing sides whose top edge
+/// docs/format.md: the reference is, of the camera-facing sides whose top edge
 /// shows (at least a tenth of the frame width of it inside the frame),
 /// the one whose edge is closest to the image horizontal, and psi is
 /// relative to that side. On a tie the first side in the order front,
