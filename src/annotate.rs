@@ -4,7 +4,11 @@
 
 use crate::geometry::Point as P;
 use crate::pipeline::FrameAnalysis;
+use crate::stages::classify::ClassifiedLine;
+use crate::stages::labels::LabelBox;
+use crate::stages::rotation::Rotation;
 use crate::stages::suggestion::Suggestion;
+use crate::stages::translation::Translation;
 use anyhow::Result;
 use opencv::core::{Mat, Point, Rect, Scalar, Vector};
 use opencv::imgproc;
@@ -27,24 +31,75 @@ fn pt(p: P) -> Point {
     Point::new(c(p.x), c(p.y))
 }
 
-/// Draws onto `image` (8-bit BGR, the analysed frame) in place.
-pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
-    let (w, h) = (a.width as f64, a.height as f64);
-    let k = (h / 720.0).max(0.3);
-    let thin = ((1.0 * k).round() as i32).max(1);
-    let thick = ((3.0 * k).round() as i32).max(2);
-    let font = imgproc::FONT_HERSHEY_SIMPLEX;
-    let aa = imgproc::LINE_AA;
-    let (cx, cy) = (a.camera.cx, a.camera.cy);
+/// The frame's size, its centre and the strokes every part is drawn with.
+/// Sizes scale with the frame's rows (the thesis drew at 720), so that an
+/// annotation reads the same at any resolution; strokes keep a least width
+/// so that they stay visible on small frames.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    w: f64,
+    h: f64,
+    cx: f64,
+    cy: f64,
+    /// Scale against 720 rows, at least 0.3.
+    k: f64,
+    thin: i32,
+    thick: i32,
+}
 
-    // Image horizontal and centre lines, and the thesis's circle.
+impl Layout {
+    fn of(a: &FrameAnalysis) -> Self {
+        let (w, h) = (a.width as f64, a.height as f64);
+        let k = (h / 720.0).max(0.3);
+        Layout {
+            w,
+            h,
+            cx: a.camera.cx,
+            cy: a.camera.cy,
+            k,
+            thin: ((1.0 * k).round() as i32).max(1),
+            thick: ((3.0 * k).round() as i32).max(2),
+        }
+    }
+}
+
+const AA: i32 = imgproc::LINE_AA;
+
+/// Draws onto `image` (8-bit BGR, the analysed frame) in place. The parts
+/// go on in this order, later ones over earlier ones: the guides, the
+/// merged lines, the reference, the target, the vanishing point, the label
+/// boxes, the suggestion and the caption.
+pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
+    let l = Layout::of(a);
+    draw_guides(image, &l)?;
+    draw_lines(image, &a.lines, &l)?;
+    if let Some(r) = &a.rotation {
+        draw_reference(image, r, &l)?;
+    }
+    if let Some(t) = &a.translation {
+        draw_target(image, t, &l)?;
+    }
+    if let Some(vp) = a.vanishing_point {
+        draw_vanishing_point(image, vp, caption, &l)?;
+    }
+    draw_labels(image, &a.labels, &l)?;
+    draw_suggestion(image, a.suggestion, l.w, l.h, l.cx, l.k)?;
+    caption_spot(caption, l.w, l.h, l.k)?.put(image, caption, WHITE)?;
+    Ok(())
+}
+
+/// The image horizontal and centre lines, and the thesis's circle: the
+/// marks the reference line's angle and the target's offset are read
+/// against.
+fn draw_guides(image: &mut Mat, l: &Layout) -> Result<()> {
+    let (w, h, cx, cy) = (l.w, l.h, l.cx, l.cy);
     imgproc::line(
         image,
         pt(P::new(0.0, cy)),
         pt(P::new(w, cy)),
         colour(WHITE),
-        thin,
-        aa,
+        l.thin,
+        AA,
         0,
     )?;
     imgproc::line(
@@ -52,8 +107,8 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
         pt(P::new(cx, 0.0)),
         pt(P::new(cx, h)),
         colour(WHITE),
-        thin,
-        aa,
+        l.thin,
+        AA,
         0,
     )?;
     imgproc::circle(
@@ -61,13 +116,18 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
         pt(P::new(cx, cy)),
         (w / 6.0) as i32,
         colour(WHITE),
-        thin,
-        aa,
+        l.thin,
+        AA,
         0,
     )?;
+    Ok(())
+}
 
-    for l in &a.lines {
-        let c = if l.class.is_horizontal() {
+/// All merged lines, as the thesis draws them, coloured by class
+/// (horizontal or vertical).
+fn draw_lines(image: &mut Mat, lines: &[ClassifiedLine], l: &Layout) -> Result<()> {
+    for line in lines {
+        let c = if line.class.is_horizontal() {
             HORIZONTAL
         } else {
             VERTICAL
@@ -75,105 +135,119 @@ pub fn draw(image: &mut Mat, a: &FrameAnalysis, caption: &str) -> Result<()> {
         // A refined line is drawn where its edge is: drawn across the
         // frame, a short run on texture would look like structure. Hough
         // lines without a refined extent (thesis method) span the frame.
-        let ends = if l.segment.support > 0 {
-            Some((l.segment.start, l.segment.end))
+        let ends = if line.segment.support > 0 {
+            Some((line.segment.start, line.segment.end))
         } else {
-            l.line().clip(w, h)
+            line.line().clip(l.w, l.h)
         };
         if let Some((p1, p2)) = ends {
-            imgproc::line(image, pt(p1), pt(p2), colour(c), thin, aa, 0)?;
+            imgproc::line(image, pt(p1), pt(p2), colour(c), l.thin, AA, 0)?;
         }
     }
+    Ok(())
+}
 
-    if let Some(r) = &a.rotation {
-        let seg = &r.reference.segment;
-        if let Some((p1, p2)) = seg.line.clip(w, h) {
-            imgproc::line(image, pt(p1), pt(p2), colour(YELLOW), thin, aa, 0)?;
-        }
-        imgproc::line(
-            image,
-            pt(seg.start),
-            pt(seg.end),
-            colour(YELLOW),
-            thick,
-            aa,
-            0,
-        )?;
-        let angle = format!("angle {} deg", signed(r.image_angle_deg, 1));
-        let turn = format!(
-            "psi {}  turn {} deg",
-            signed(r.psi_deg, 1),
-            signed(r.yaw_correction_deg, 1)
-        );
-        let texts = [angle.as_str(), turn.as_str()];
-        for (text, spot) in texts.into_iter().zip(angle_block(w, cx, cy, k, texts)?) {
-            spot.put(image, text, GREEN)?;
-        }
+/// The reference line, thin across the frame and thick over its segment
+/// (where its edge is), and the angle and turn texts beside the circle.
+fn draw_reference(image: &mut Mat, r: &Rotation, l: &Layout) -> Result<()> {
+    let seg = &r.reference.segment;
+    if let Some((p1, p2)) = seg.line.clip(l.w, l.h) {
+        imgproc::line(image, pt(p1), pt(p2), colour(YELLOW), l.thin, AA, 0)?;
     }
-
-    if let Some(t) = &a.translation {
-        let s = 12.0 * k;
-        let c = t.target;
-        imgproc::line(
-            image,
-            pt(P::new(c.x - s, c.y)),
-            pt(P::new(c.x + s, c.y)),
-            colour(GREEN),
-            thick,
-            aa,
-            0,
-        )?;
-        imgproc::line(
-            image,
-            pt(P::new(c.x, c.y - s)),
-            pt(P::new(c.x, c.y + s)),
-            colour(GREEN),
-            thick,
-            aa,
-            0,
-        )?;
-        let text = format!("offset {} px", signed(t.offset_px, 0));
-        imgproc::put_text(
-            image,
-            &text,
-            pt(P::new(c.x + s, c.y - s)),
-            font,
-            0.6 * k,
-            colour(GREEN),
-            thin,
-            aa,
-            false,
-        )?;
+    imgproc::line(
+        image,
+        pt(seg.start),
+        pt(seg.end),
+        colour(YELLOW),
+        l.thick,
+        AA,
+        0,
+    )?;
+    let angle = format!("angle {} deg", signed(r.image_angle_deg, 1));
+    let turn = format!(
+        "psi {}  turn {} deg",
+        signed(r.psi_deg, 1),
+        signed(r.yaw_correction_deg, 1)
+    );
+    let texts = [angle.as_str(), turn.as_str()];
+    for (text, spot) in texts
+        .into_iter()
+        .zip(angle_block(l.w, l.cx, l.cy, l.k, texts)?)
+    {
+        spot.put(image, text, GREEN)?;
     }
+    Ok(())
+}
 
-    if let Some(vp) = a.vanishing_point {
-        let inside = vp.x >= 0.0 && vp.x < w && vp.y >= 0.0 && vp.y < h;
-        let mut marker_x = None;
-        if inside {
-            imgproc::circle(image, pt(vp), (8.0 * k) as i32, colour(RED), thick, aa, 0)?;
-        } else {
-            let (back, edge) = vp_marker(vp, w, h, cx, cy);
-            imgproc::arrowed_line(image, pt(back), pt(edge), colour(RED), thick, aa, 0, 0.4)?;
-            marker_x = (edge.y > h / 2.0).then_some((back.x.min(edge.x), back.x.max(edge.x)));
-        }
-        let text = format!("VP ({:.0}, {:.0})", vp.x, vp.y);
-        let spot = vp_spot(&text, caption, w, h, marker_x.unwrap_or((cx, cx)), k)?;
-        spot.put(image, &text, RED)?;
+/// The lateral target as a cross, with its offset from the centre line
+/// written at its top right.
+fn draw_target(image: &mut Mat, t: &Translation, l: &Layout) -> Result<()> {
+    let s = 12.0 * l.k;
+    let c = t.target;
+    imgproc::line(
+        image,
+        pt(P::new(c.x - s, c.y)),
+        pt(P::new(c.x + s, c.y)),
+        colour(GREEN),
+        l.thick,
+        AA,
+        0,
+    )?;
+    imgproc::line(
+        image,
+        pt(P::new(c.x, c.y - s)),
+        pt(P::new(c.x, c.y + s)),
+        colour(GREEN),
+        l.thick,
+        AA,
+        0,
+    )?;
+    let text = format!("offset {} px", signed(t.offset_px, 0));
+    imgproc::put_text(
+        image,
+        &text,
+        pt(P::new(c.x + s, c.y - s)),
+        FONT,
+        0.6 * l.k,
+        colour(GREEN),
+        l.thin,
+        AA,
+        false,
+    )?;
+    Ok(())
+}
+
+/// The vanishing point: a circle where it lies in the frame, else an
+/// arrow at the edge towards it; its coordinates at the bottom, beside
+/// the arrow when that is in the lower half so that they do not cover it.
+fn draw_vanishing_point(image: &mut Mat, vp: P, caption: &str, l: &Layout) -> Result<()> {
+    let (w, h, cx, cy, k) = (l.w, l.h, l.cx, l.cy, l.k);
+    let inside = vp.x >= 0.0 && vp.x < w && vp.y >= 0.0 && vp.y < h;
+    let mut marker_x = None;
+    if inside {
+        imgproc::circle(image, pt(vp), (8.0 * k) as i32, colour(RED), l.thick, AA, 0)?;
+    } else {
+        let (back, edge) = vp_marker(vp, w, h, cx, cy);
+        imgproc::arrowed_line(image, pt(back), pt(edge), colour(RED), l.thick, AA, 0, 0.4)?;
+        marker_x = (edge.y > h / 2.0).then_some((back.x.min(edge.x), back.x.max(edge.x)));
     }
+    let text = format!("VP ({:.0}, {:.0})", vp.x, vp.y);
+    let spot = vp_spot(&text, caption, w, h, marker_x.unwrap_or((cx, cx)), k)?;
+    spot.put(image, &text, RED)
+}
 
-    for b in &a.labels {
+/// The label boxes found on the frame, as axis-aligned rectangles.
+fn draw_labels(image: &mut Mat, labels: &[LabelBox], l: &Layout) -> Result<()> {
+    for b in labels {
         imgproc::rectangle(
             image,
             Rect::new(b.x, b.y, b.w, b.h),
             colour(RED),
-            thick,
-            aa,
+            l.thick,
+            AA,
             0,
         )?;
     }
-
-    draw_suggestion(image, a.suggestion, w, h, cx, k)?;
-    caption_spot(caption, w, h, k)?.put(image, caption, WHITE)?;
     Ok(())
 }
 
