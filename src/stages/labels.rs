@@ -10,7 +10,7 @@
 
 use super::preprocess::Preprocessed;
 use crate::imaging::border::drop_isolated_pixels;
-use crate::imaging::components::components;
+use crate::imaging::components::{components, Component};
 use crate::imaging::filters::gaussian_blur_coarse;
 use crate::imaging::histogram::{histogram, quantile_of};
 use crate::params::{Departure, Departures, LabelParams, LabelSizes};
@@ -689,6 +689,22 @@ fn masked_quantile(
     Ok((total >= 16).then(|| quantile_of(&hist, total, q)))
 }
 
+/// Least share of its bounding box a plate's component fills: plates are
+/// compact (a plate turned 45 deg fills a third of its box), and a thin or
+/// ragged component is a beam edge or texture that Otsu caught.
+const PLATE_MIN_FILL_OF_BOX: f64 = 0.25;
+
+/// Least share of the text blob's box that a plate's box covers: a plate
+/// carries a good part of the text blob it was split around.
+const PLATE_MIN_WORD_SHARE: f64 = 0.2;
+
+/// A plate's least contrast as a share of the light it stands in above
+/// the veil (departure 45, see [`veil`]).
+const PLATE_VEIL_CONTRAST: f64 = 0.1;
+
+/// The plates in `window` around the text blob `word`: the window split
+/// into a bright and a dark class (by Otsu, or [`Seeded`]), then each
+/// bright component tested as a plate by [`WindowTest::plate`].
 fn plates_in_window(
     opened: &Mat,
     ink: &Mat,
@@ -698,61 +714,173 @@ fn plates_in_window(
     seeded: Option<Seeded>,
     rule: PlateRule,
 ) -> Result<Vec<Rect>> {
-    let (frame_w, frame_h) = (opened.cols(), opened.rows());
     let sub = Mat::roi(opened, window)?.try_clone()?;
-    let word_area = (word.width as f64) * (word.height as f64);
-    let mut bright = Mat::default();
-    let (level, masked_dark_mean) = match seeded {
-        None => {
-            let level = imgproc::threshold(
-                &sub,
-                &mut bright,
-                0.0,
-                255.0,
-                imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
-            )?;
-            (level, None)
-        }
-        Some(seed) => {
-            let keep = Mat::roi(seed.keep, window)?;
-            let w = Rect::new(
-                word.x - window.x,
-                word.y - window.y,
-                word.width,
-                word.height,
-            );
-            let in_word =
-                |x: i32, y: i32| x >= w.x && y >= w.y && x < w.x + w.width && y < w.y + w.height;
-            let plate = masked_quantile(&sub, &keep, 0.5, in_word)?;
-            let surface = masked_quantile(&sub, &keep, 0.5, |x, y| !in_word(x, y))?;
-            let (Some(plate), Some(surface)) = (plate, surface) else {
-                return Ok(Vec::new());
-            };
-            if plate - surface < PLATE_CONTRAST {
-                return Ok(Vec::new());
-            }
-            let level = 0.5 * (plate + surface);
-            // The mask only steers the levels: marine snow in the overlay
-            // bands is masked as overlay strokes, in holes that would cut
-            // a plate apart.
-            imgproc::threshold(&sub, &mut bright, level, 255.0, imgproc::THRESH_BINARY)?;
-            let mut dark = Mat::default();
-            core::bitwise_not_def(&bright, &mut dark)?;
-            let mut kept_dark = Mat::default();
-            core::bitwise_and_def(&dark, &keep, &mut kept_dark)?;
-            (level, Some(core::mean(&sub, &kept_dark)?[0]))
-        }
+    let split = match seeded {
+        None => otsu_split(&sub)?,
+        Some(seed) => match seeded_split(&sub, seed, window, word)? {
+            Some(split) => split,
+            None => return Ok(Vec::new()),
+        },
     };
-    let parts = components(&bright, 4, Some(&sub))?;
-    // The background of the labelling is the dark class.
-    let dark_mean = masked_dark_mean.unwrap_or(parts.list[0].mean());
+    let parts = components(&split.bright, 4, Some(&sub))?;
+    let test = WindowTest {
+        window,
+        word,
+        frame: (opened.cols(), opened.rows()),
+        // The background of the labelling is the dark class.
+        dark_mean: split.masked_dark_mean.unwrap_or(parts.list[0].mean()),
+        level: split.level,
+        min_ink: if seeded.is_some() {
+            SPLIT_PLATE_INK * params.label_min_ink
+        } else {
+            params.label_min_ink
+        },
+        min_aspect: params.label_min_aspect,
+        rule,
+    };
     let ink_window = Mat::roi(ink, window)?;
     let mut found = Vec::new();
     for (i, part) in parts.list.iter().enumerate().skip(1) {
+        if let Some(plate) = test.plate(i, part, &parts.labels, ink, &ink_window)? {
+            found.push(plate);
+        }
+    }
+    Ok(found)
+}
+
+/// A word's window split into a bright class (255 in `bright`) and a dark
+/// one at the grey level `level`.
+struct WindowSplit {
+    bright: Mat,
+    level: f64,
+    /// The dark class's mean over the kept pixels, where a mask steered
+    /// the split; else the dark component's mean is the dark class's.
+    masked_dark_mean: Option<f64>,
+}
+
+/// The thesis-like split: Otsu over the whole window.
+fn otsu_split(sub: &Mat) -> Result<WindowSplit> {
+    let mut bright = Mat::default();
+    let level = imgproc::threshold(
+        sub,
+        &mut bright,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )?;
+    Ok(WindowSplit {
+        bright,
+        level,
+        masked_dark_mean: None,
+    })
+}
+
+/// The [`Seeded`] split: halfway between the medians of the kept pixels
+/// under the word and around it; `None` where there are too few of either
+/// or they differ by less than [`PLATE_CONTRAST`] (no plate to split).
+fn seeded_split(sub: &Mat, seed: Seeded, window: Rect, word: Rect) -> Result<Option<WindowSplit>> {
+    let keep = Mat::roi(seed.keep, window)?;
+    let w = Rect::new(
+        word.x - window.x,
+        word.y - window.y,
+        word.width,
+        word.height,
+    );
+    let in_word = |x: i32, y: i32| x >= w.x && y >= w.y && x < w.x + w.width && y < w.y + w.height;
+    let plate = masked_quantile(sub, &keep, 0.5, in_word)?;
+    let surface = masked_quantile(sub, &keep, 0.5, |x, y| !in_word(x, y))?;
+    let (Some(plate), Some(surface)) = (plate, surface) else {
+        return Ok(None);
+    };
+    if plate - surface < PLATE_CONTRAST {
+        return Ok(None);
+    }
+    let level = 0.5 * (plate + surface);
+    // The mask only steers the levels: marine snow in the overlay
+    // bands is masked as overlay strokes, in holes that would cut
+    // a plate apart.
+    let mut bright = Mat::default();
+    imgproc::threshold(sub, &mut bright, level, 255.0, imgproc::THRESH_BINARY)?;
+    let mut dark = Mat::default();
+    core::bitwise_not_def(&bright, &mut dark)?;
+    let mut kept_dark = Mat::default();
+    core::bitwise_and_def(&dark, &keep, &mut kept_dark)?;
+    Ok(Some(WindowSplit {
+        bright,
+        level,
+        masked_dark_mean: Some(core::mean(sub, &kept_dark)?[0]),
+    }))
+}
+
+/// What the bright components of one split window are tested against.
+struct WindowTest {
+    window: Rect,
+    word: Rect,
+    /// The frame's width and height.
+    frame: (i32, i32),
+    dark_mean: f64,
+    level: f64,
+    min_ink: f64,
+    min_aspect: f64,
+    rule: PlateRule,
+}
+
+impl WindowTest {
+    /// The plate (frame coordinates) that bright component `i` is, or
+    /// `None`; the tests run cheapest first, the outline's last.
+    fn plate(
+        &self,
+        i: usize,
+        part: &Component,
+        labels: &Mat,
+        ink: &Mat,
+        ink_window: &impl MatTraitConst,
+    ) -> Result<Option<Rect>> {
+        let (window, rule) = (self.window, self.rule);
         let r = part.rect();
-        // A component reaching the window's edge continues beyond it: a
-        // light surface, not a plate. At the frame's edge the frame cuts
-        // the plate, which is still one.
+        let Some(frame_sides) = self.frame_sides(r) else {
+            return Ok(None);
+        };
+        if !self.holds_word(part, r) {
+            return Ok(None);
+        }
+        let contrast = PLATE_CONTRAST.max(PLATE_VEIL_CONTRAST * (self.level - rule.veil).max(0.0));
+        if part.mean() - self.dark_mean < contrast {
+            return Ok(None);
+        }
+        if ink_fraction(ink_window, r)? < self.min_ink {
+            return Ok(None);
+        }
+        let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
+        // Cut by the frame, part of the outline is the frame's: the text
+        // must vouch for it as for a text box without a plate (dark
+        // patches at the edge of real pool frames have two or three
+        // strokes, the far plate cut at the top of the view 7 to 15).
+        let letters = if frame_sides > 0 {
+            MIN_LETTERS
+        } else {
+            rule.min_letters
+        };
+        if letters_in(ink, plate)? < letters {
+            return Ok(None);
+        }
+        let mut component = Mat::default();
+        core::compare(labels, &Scalar::all(i as f64), &mut component, core::CMP_EQ)?;
+        let shape = plate_shape(&component)?;
+        if !shape.is_plate(self.min_aspect) || shape.fill < rule.min_fill {
+            return Ok(None);
+        }
+        Ok(Some(plate))
+    }
+
+    /// How many sides of the frame the component box `r` (window
+    /// coordinates) touches; `None` where it is no plate by where it lies.
+    /// A component reaching the window's edge continues beyond it: a
+    /// light surface, not a plate. At the frame's edge the frame cuts the
+    /// plate, which is still one; cut by the frame on two sides, it is the
+    /// corner of some surface.
+    fn frame_sides(&self, r: Rect) -> Option<usize> {
+        let (window, (frame_w, frame_h)) = (self.window, self.frame);
         let inside_x = (r.x > 0 || window.x == 0)
             && (r.x + r.width < window.width || window.x + window.width == frame_w);
         let inside_y = (r.y > 0 || window.y == 0)
@@ -766,61 +894,25 @@ fn plates_in_window(
         .iter()
         .filter(|t| **t)
         .count();
-        // Cut by the frame on two sides, it is the corner of some surface.
-        if !(inside_x && inside_y) || frame_sides > 1 {
-            continue;
-        }
+        (inside_x && inside_y && frame_sides <= 1).then_some(frame_sides)
+    }
+
+    /// Whether the component is compact and covers a good part of the
+    /// word (see [`PLATE_MIN_FILL_OF_BOX`], [`PLATE_MIN_WORD_SHARE`]).
+    fn holds_word(&self, part: &Component, r: Rect) -> bool {
+        let (window, word) = (self.window, self.word);
+        let word_area = (word.width as f64) * (word.height as f64);
         let area = part.area as f64;
         let box_area = (r.width as f64) * (r.height as f64);
-        // Plates are compact (a plate turned 45 deg fills a third of its
-        // box): a thin or ragged component is a beam edge or texture that
-        // Otsu caught. And a plate carries a good part of its text blob.
         let overlap =
             (r.x + r.width).min(word.x - window.x + word.width) - r.x.max(word.x - window.x);
         let overlap_y =
             (r.y + r.height).min(word.y - window.y + word.height) - r.y.max(word.y - window.y);
         let shared = (overlap.max(0) as f64) * (overlap_y.max(0) as f64);
-        if box_area <= 0.0 || area < 0.25 * box_area || shared < 0.2 * word_area {
-            continue;
-        }
-        if part.mean() - dark_mean < PLATE_CONTRAST.max(0.1 * (level - rule.veil).max(0.0)) {
-            continue;
-        }
-        let min_ink = if seeded.is_some() {
-            SPLIT_PLATE_INK * params.label_min_ink
-        } else {
-            params.label_min_ink
-        };
-        if ink_fraction(&ink_window, r)? < min_ink {
-            continue;
-        }
-        let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
-        // Cut by the frame, part of the outline is the frame's: the text
-        // must vouch for it as for a text box without a plate (dark
-        // patches at the edge of real pool frames have two or three
-        // strokes, the far plate cut at the top of the view 7 to 15).
-        let letters = if frame_sides > 0 {
-            MIN_LETTERS
-        } else {
-            rule.min_letters
-        };
-        if letters_in(ink, plate)? < letters {
-            continue;
-        }
-        let mut component = Mat::default();
-        core::compare(
-            &parts.labels,
-            &Scalar::all(i as f64),
-            &mut component,
-            core::CMP_EQ,
-        )?;
-        let shape = plate_shape(&component)?;
-        if !shape.is_plate(params.label_min_aspect) || shape.fill < rule.min_fill {
-            continue;
-        }
-        found.push(plate);
+        box_area > 0.0
+            && area >= PLATE_MIN_FILL_OF_BOX * box_area
+            && shared >= PLATE_MIN_WORD_SHARE * word_area
     }
-    Ok(found)
 }
 
 /// Departure 49: a plate split around a whole line of words (the seeded
