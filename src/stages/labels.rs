@@ -511,6 +511,10 @@ fn absorb_loose(plates: Vec<LabelBox>, loose: Vec<LabelBox>, ink: &Mat) -> Resul
 /// their rotation in the image, and two plates side by side stay two even
 /// where the density blur joined their text. Blobs with no such plate are
 /// returned as they are.
+///
+/// Three splits, in this order: each word's window by Otsu, then
+/// ([`Seeded`]) the windows of the level lines of the words still without
+/// a plate, then those of their tilted lines.
 fn grow_plates(
     closed: &Mat,
     keep_mask: &Mat,
@@ -520,98 +524,157 @@ fn grow_plates(
     fp: &LabelSizes,
     rule: PlateRule,
 ) -> Result<(Vec<Rect>, Vec<Rect>)> {
-    let (w, h) = (closed.cols(), closed.rows());
-    let mut plates: Vec<Rect> = Vec::new();
-    let mut loose = Vec::new();
     if words.is_empty() {
-        return Ok((plates, loose));
+        return Ok((Vec::new(), Vec::new()));
     }
-    // Opened with the closing's kernel: particles of marine snow, brighter
-    // than any plate, would take Otsu's bright class for themselves. Once
-    // for the frame: the words' windows overlap.
-    let kernel =
-        imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(fp.close, fp.close))?;
-    let mut opened = Mat::default();
-    imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
-    let window_of = |word: Rect| {
-        let margin = word.width.max(word.height) / 2 + fp.close;
+    let split = Windows::new(closed, ink, params, fp, rule)?;
+    let (mut plates, unplated) = split.word_plates(words)?;
+    let seeded = Seeded { keep: keep_mask };
+    let level_lines = merge_words(unplated.clone());
+    let mut seeded_plates = split.level_line_plates(&plates, &level_lines, seeded)?;
+    let unplated: Vec<Rect> = unplated
+        .into_iter()
+        .filter(|w| !seeded_plates.iter().any(|p| within(p, w)))
+        .collect();
+    split.tilted_line_plates(&unplated, &level_lines, &mut seeded_plates, seeded)?;
+    let loose = unplated
+        .into_iter()
+        .filter(|word| !plates.iter().chain(&seeded_plates).any(|p| within(p, word)))
+        .collect();
+    plates.extend(seeded_plates);
+    Ok((plates, loose))
+}
+
+/// Whether the box `p` holds the box `word` whole.
+fn within(p: &Rect, word: &Rect) -> bool {
+    p.x <= word.x
+        && p.y <= word.y
+        && p.x + p.width >= word.x + word.width
+        && p.y + p.height >= word.y + word.height
+}
+
+/// One frame's image to split and what its plates must show, for the
+/// windows of [`grow_plates`]'s splits.
+struct Windows<'a> {
+    opened: Mat,
+    ink: &'a Mat,
+    params: &'a LabelParams,
+    close: i32,
+    /// The frame's width and height.
+    frame: (i32, i32),
+    rule: PlateRule,
+}
+
+impl<'a> Windows<'a> {
+    /// Opens `closed` with the closing's kernel: particles of marine snow,
+    /// brighter than any plate, would take Otsu's bright class for
+    /// themselves. Once for the frame: the words' windows overlap.
+    fn new(
+        closed: &Mat,
+        ink: &'a Mat,
+        params: &'a LabelParams,
+        fp: &LabelSizes,
+        rule: PlateRule,
+    ) -> Result<Self> {
+        let kernel = imgproc::get_structuring_element_def(
+            imgproc::MORPH_RECT,
+            Size::new(fp.close, fp.close),
+        )?;
+        let mut opened = Mat::default();
+        imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
+        Ok(Windows {
+            opened,
+            ink,
+            params,
+            close: fp.close,
+            frame: (closed.cols(), closed.rows()),
+            rule,
+        })
+    }
+
+    /// The window around `word`: half its longer side and the closing's
+    /// size beyond it on every side, within the frame.
+    fn window_of(&self, word: Rect) -> Rect {
+        let (w, h) = self.frame;
+        let margin = word.width.max(word.height) / 2 + self.close;
         let x0 = (word.x - margin).max(0);
         let y0 = (word.y - margin).max(0);
         let x1 = (word.x + word.width + margin).min(w);
         let y1 = (word.y + word.height + margin).min(h);
         Rect::new(x0, y0, x1 - x0, y1 - y0)
-    };
-    let within = |p: &Rect, word: &Rect| {
-        p.x <= word.x
-            && p.y <= word.y
-            && p.x + p.width >= word.x + word.width
-            && p.y + p.height >= word.y + word.height
-    };
-    let mut unplated = Vec::new();
-    for &word in words {
-        // A word inside a plate already found is that plate's.
-        if plates.iter().any(|p| within(p, &word)) {
-            continue;
-        }
-        let found = plates_in_window(&opened, ink, window_of(word), word, params, None, rule)?;
-        if found.is_empty() {
-            unplated.push(word);
-        } else {
-            plates.extend(found);
-        }
     }
-    // The second split, on whole lines of text: a plate is larger than
-    // the window of one of its words.
-    let seeded = Seeded { keep: keep_mask };
-    let mut seeded_plates = Vec::new();
-    let level_lines = merge_words(unplated.clone());
-    for &line in &level_lines {
-        if plates.iter().any(|p| within(p, &line)) {
-            continue;
-        }
-        seeded_plates.extend(plates_in_window(
-            &opened,
-            ink,
-            window_of(line),
-            line,
-            params,
-            Some(seeded),
-            rule,
-        )?);
+
+    fn plates(&self, word: Rect, seeded: Option<Seeded>) -> Result<Vec<Rect>> {
+        plates_in_window(
+            &self.opened,
+            self.ink,
+            self.window_of(word),
+            word,
+            self.params,
+            seeded,
+            self.rule,
+        )
     }
-    // The third split, on tilted lines of the words still without a plate:
-    // only lines the level join did not make (their windows were split
-    // already), and last, so that words of two level lines are not joined
-    // across them.
-    let unplated: Vec<Rect> = unplated
-        .into_iter()
-        .filter(|w| !seeded_plates.iter().any(|p| within(p, w)))
-        .collect();
-    for line in merge_lines(unplated.clone(), MAX_LINE_TILT_DEG) {
-        if level_lines.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
-            continue;
+
+    /// The first split, by Otsu in each word's window: the plates, and the
+    /// words that none was found for.
+    fn word_plates(&self, words: &[Rect]) -> Result<(Vec<Rect>, Vec<Rect>)> {
+        let mut plates: Vec<Rect> = Vec::new();
+        let mut unplated = Vec::new();
+        for &word in words {
+            // A word inside a plate already found is that plate's.
+            if plates.iter().any(|p| within(p, &word)) {
+                continue;
+            }
+            let found = self.plates(word, None)?;
+            if found.is_empty() {
+                unplated.push(word);
+            } else {
+                plates.extend(found);
+            }
         }
-        seeded_plates.extend(plates_in_window(
-            &opened,
-            ink,
-            window_of(line),
-            line,
-            params,
-            Some(seeded),
-            rule,
-        )?);
+        Ok((plates, unplated))
     }
-    for word in unplated {
-        let plated = plates
-            .iter()
-            .chain(&seeded_plates)
-            .any(|p| within(p, &word));
-        if !plated {
-            loose.push(word);
+
+    /// The second split, on whole lines of text: a plate is larger than
+    /// the window of one of its words. Lines inside a plate of the first
+    /// split are that plate's.
+    fn level_line_plates(
+        &self,
+        plates: &[Rect],
+        level_lines: &[Rect],
+        seeded: Seeded,
+    ) -> Result<Vec<Rect>> {
+        let mut seeded_plates = Vec::new();
+        for &line in level_lines {
+            if plates.iter().any(|p| within(p, &line)) {
+                continue;
+            }
+            seeded_plates.extend(self.plates(line, Some(seeded))?);
         }
+        Ok(seeded_plates)
     }
-    plates.extend(seeded_plates);
-    Ok((plates, loose))
+
+    /// The third split, on tilted lines of the words still without a
+    /// plate: only lines the level join did not make (their windows were
+    /// split already), and last, so that words of two level lines are not
+    /// joined across them.
+    fn tilted_line_plates(
+        &self,
+        unplated: &[Rect],
+        level_lines: &[Rect],
+        seeded_plates: &mut Vec<Rect>,
+        seeded: Seeded,
+    ) -> Result<()> {
+        for line in merge_lines(unplated.to_vec(), MAX_LINE_TILT_DEG) {
+            if level_lines.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
+                continue;
+            }
+            let found = self.plates(line, Some(seeded))?;
+            seeded_plates.extend(found);
+        }
+        Ok(())
+    }
 }
 
 /// Least difference, in grey levels, between a plate and the rest of its
