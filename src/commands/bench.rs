@@ -119,6 +119,9 @@ fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Resu
     Ok(meter.finish(name.into(), threads, heights, frames, stages))
 }
 
+/// Runs the passes and prints their table: decode only, the `guide`
+/// analysis, the full-resolution baseline where asked, and decode only
+/// again; the JSON report where `--json` names a file.
 pub fn bench(args: &BenchArgs) -> Result<i32> {
     let params = args.analysis.params();
     params.validate().map_err(usage_error)?;
@@ -136,6 +139,35 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
             args.frames.to_string()
         }
     );
+    let (passes, decode_fps) = run_passes(args, &params, threads)?;
+    let guide_fps = passes[1].fps;
+    let mut table = pass_table(&passes, decode_fps);
+    if args.baseline {
+        table += &format!(
+            "guide / full-resolution pipeline: {:.2}x\n",
+            guide_fps / passes[2].fps.max(1e-9)
+        );
+    }
+    table += &stage_table(&passes);
+    print!("{table}");
+    if let Some(path) = &args.json {
+        let doc = serde_json::json!({
+            "video": info,
+            "decode_fps": decode_fps,
+            "guide_over_decode": guide_fps / decode_fps,
+            "passes": passes,
+        });
+        let mut bytes = serde_json::to_vec_pretty(&doc)?;
+        bytes.push(b'\n');
+        write_atomic(path, &bytes)?;
+    }
+    Ok(exit::OK)
+}
+
+/// The passes in table order, and the decode-only speed the others are
+/// measured against: the mean of a decode pass first and one last, as
+/// the machine's speed may drift over the run.
+fn run_passes(args: &BenchArgs, params: &Params, threads: usize) -> Result<(Vec<Pass>, f64)> {
     let mut passes = vec![decode_only(args)?];
     passes.push(analyse(args, "guide", params.clone(), threads)?);
     if args.baseline {
@@ -155,7 +187,11 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
         name: "decode only (again)".into(),
         ..again
     });
+    Ok((passes, decode_fps))
+}
 
+/// One row a pass, with its speed over the mean decode-only speed.
+fn pass_table(passes: &[Pass], decode_fps: f64) -> String {
     let mut table = format!(
         "{:<28} {:>7} {:>11} {:>8} {:>9} {:>9} {:>12} {:>9}\n",
         "pass",
@@ -167,24 +203,12 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
         "CPU ms/frame",
         "peak MB"
     );
-    let guide_fps = passes[1].fps;
-    for p in &passes {
+    for p in passes {
         table += &format!(
             "{:<28} {:>7} {:>11} {:>8} {:>9.1} {:>9.2} {:>12.1} {:>9}\n",
             p.name,
             p.threads,
-            if p.name.starts_with("decode") {
-                "-".to_string()
-            } else {
-                let rows = |h: u32| {
-                    if h == 0 {
-                        "native".to_string()
-                    } else {
-                        h.to_string()
-                    }
-                };
-                format!("{}/{}", rows(p.analysis_height), rows(p.label_height))
-            },
+            rows(p),
             p.frames,
             p.fps,
             p.fps / decode_fps,
@@ -192,13 +216,29 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
             p.peak_rss_mb.map_or("-".into(), |m| format!("{m:.0}"))
         );
     }
-    if args.baseline {
-        table += &format!(
-            "guide / full-resolution pipeline: {:.2}x\n",
-            guide_fps / passes[2].fps.max(1e-9)
-        );
+    table
+}
+
+/// The rows a pass analysed lines and labels at ("native" for the frame's
+/// own), "-" for a decode-only pass, which analyses nothing.
+fn rows(p: &Pass) -> String {
+    if p.name.starts_with("decode") {
+        return "-".to_string();
     }
-    table += "\nstage wall ms per frame (per worker):\n";
+    let rows = |h: u32| {
+        if h == 0 {
+            "native".to_string()
+        } else {
+            h.to_string()
+        }
+    };
+    format!("{}/{}", rows(p.analysis_height), rows(p.label_height))
+}
+
+/// The mean wall time of each stage, a column per analysis pass (the
+/// decode-only passes have no stages).
+fn stage_table(passes: &[Pass]) -> String {
+    let mut table = "\nstage wall ms per frame (per worker):\n".to_string();
     let analysed: Vec<&Pass> = passes
         .iter()
         .filter(|p| !p.name.starts_with("decode"))
@@ -215,17 +255,5 @@ pub fn bench(args: &BenchArgs) -> Result<i32> {
         }
         table += "\n";
     }
-    print!("{table}");
-    if let Some(path) = &args.json {
-        let doc = serde_json::json!({
-            "video": info,
-            "decode_fps": decode_fps,
-            "guide_over_decode": guide_fps / decode_fps,
-            "passes": passes,
-        });
-        let mut bytes = serde_json::to_vec_pretty(&doc)?;
-        bytes.push(b'\n');
-        write_atomic(path, &bytes)?;
-    }
-    Ok(exit::OK)
+    table
 }
