@@ -190,32 +190,18 @@ fn ink_of(
     closed: &Mat,
     shadowless: &Mat,
 ) -> Result<Option<Ink>> {
-    let params = cfg.params;
     // Text found this way must sit on a plate that stands out, which lets
     // fainter ink count.
     let sensitivity = match reading {
         Reading::GreyMinusV => 1.0,
         Reading::BlackHatV => PLATE_INK_SENSITIVITY,
     };
-    // Departure `weber-ink`: the black-hat scales with the light on the
-    // plate. As a Weber contrast, (closing - V) / closing, ink on a hazy or
-    // dim plate reads as it does on a bright one; the floor keeps noise on
-    // dark surfaces from becoming "contrast".
-    let mut weber = Mat::default();
-    let scaled = if cfg.on(Departure::WeberInk) {
-        let floored = core::max_mat_f64(closed, WEBER_FLOOR)?.to_mat()?;
-        core::divide2(shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
-        &weber
-    } else {
-        shadowless
-    };
-    let mut masked = Mat::default();
-    core::bitwise_and_def(scaled, keep_mask, &mut masked)?;
+    let masked = masked_contrast(keep_mask, cfg, closed, shadowless)?;
     // Departure `label-noise-floor`: responses below the noise floor are
     // zeroed, or histogram equalisation turns sensor noise on flat
     // surfaces into blobs.
     let floor = if cfg.on(Departure::LabelNoiseFloor) {
-        params.label_noise_floor
+        cfg.params.label_noise_floor
     } else {
         0.0
     };
@@ -227,19 +213,7 @@ fn ink_of(
         0.0,
         imgproc::THRESH_TOZERO,
     )?;
-    // Departure `ink-over-noise`: in dim, noisy frames the Weber contrast
-    // of sensor noise on a dark surface reaches the ink level over much of
-    // the frame, the ink density then covers it, and the text's blob
-    // merges with all of it (set 7373's corner orbit: a legible plate
-    // missed in every frame; the contrast's 75th percentile 12 there, 5-6
-    // in clean frames). The ink level rises to a multiple of that
-    // percentile.
-    let mut level = params.label_ink_level * sensitivity;
-    if cfg.on(Departure::InkOverNoise) {
-        if let Some(q) = kept_quantile(&masked, keep_mask, 0.75)? {
-            level = level.max(INK_OVER_NOISE * q);
-        }
-    }
+    let level = ink_level(&masked, keep_mask, cfg, sensitivity)?;
     let mut ink = Mat::default();
     imgproc::threshold(&cut, &mut ink, level, 255.0, imgproc::THRESH_BINARY)?;
     if cfg.on(Departure::InkSpecks) {
@@ -251,6 +225,48 @@ fn ink_of(
         return Ok(None);
     }
     Ok(Some(Ink { cut, ink, level }))
+}
+
+/// The reading's black-hat (`shadowless`) within the keep-mask. Departure
+/// `weber-ink`: the black-hat scales with the light on the plate. As a
+/// Weber contrast, (closing - V) / closing, ink on a hazy or
+/// dim plate reads as it does on a bright one; the floor keeps noise on
+/// dark surfaces from becoming "contrast".
+fn masked_contrast(
+    keep_mask: &Mat,
+    cfg: LabelConfig,
+    closed: &Mat,
+    shadowless: &Mat,
+) -> Result<Mat> {
+    let mut weber = Mat::default();
+    let scaled = if cfg.on(Departure::WeberInk) {
+        let floored = core::max_mat_f64(closed, WEBER_FLOOR)?.to_mat()?;
+        core::divide2(shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
+        &weber
+    } else {
+        shadowless
+    };
+    let mut masked = Mat::default();
+    core::bitwise_and_def(scaled, keep_mask, &mut masked)?;
+    Ok(masked)
+}
+
+/// The contrast that counts as ink: `--label-ink-level`, scaled by the
+/// reading's sensitivity, and where departure `ink-over-noise` is on at
+/// least [`INK_OVER_NOISE`] times the contrast's 75th percentile. In dim,
+/// noisy frames the Weber contrast of sensor noise on a dark surface
+/// reaches the ink level over much of the frame, the ink density then
+/// covers it, and the text's blob merges with all of it (set 7373's corner
+/// orbit: a legible plate missed in every frame; the contrast's 75th
+/// percentile 12 there, 5-6 in clean frames).
+fn ink_level(masked: &Mat, keep_mask: &Mat, cfg: LabelConfig, sensitivity: f64) -> Result<f64> {
+    let mut level = cfg.params.label_ink_level * sensitivity;
+    if cfg.on(Departure::InkOverNoise) {
+        if let Some(q) = kept_quantile(masked, keep_mask, 0.75)? {
+            level = level.max(INK_OVER_NOISE * q);
+        }
+    }
+    Ok(level)
 }
 
 /// Pass 2: the text regions (255), within the keep-mask.
