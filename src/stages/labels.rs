@@ -10,7 +10,7 @@
 
 use super::preprocess::Preprocessed;
 use crate::imaging::border::drop_isolated_pixels;
-use crate::imaging::components::components;
+use crate::imaging::components::{components, Component};
 use crate::imaging::filters::gaussian_blur_coarse;
 use crate::imaging::histogram::{histogram, quantile_of};
 use crate::params::{Departure, Departures, LabelParams, LabelSizes};
@@ -190,32 +190,18 @@ fn ink_of(
     closed: &Mat,
     shadowless: &Mat,
 ) -> Result<Option<Ink>> {
-    let params = cfg.params;
     // Text found this way must sit on a plate that stands out, which lets
     // fainter ink count.
     let sensitivity = match reading {
         Reading::GreyMinusV => 1.0,
         Reading::BlackHatV => PLATE_INK_SENSITIVITY,
     };
-    // Departure `weber-ink`: the black-hat scales with the light on the
-    // plate. As a Weber contrast, (closing - V) / closing, ink on a hazy or
-    // dim plate reads as it does on a bright one; the floor keeps noise on
-    // dark surfaces from becoming "contrast".
-    let mut weber = Mat::default();
-    let scaled = if cfg.on(Departure::WeberInk) {
-        let floored = core::max_mat_f64(closed, WEBER_FLOOR)?.to_mat()?;
-        core::divide2(shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
-        &weber
-    } else {
-        shadowless
-    };
-    let mut masked = Mat::default();
-    core::bitwise_and_def(scaled, keep_mask, &mut masked)?;
+    let masked = masked_contrast(keep_mask, cfg, closed, shadowless)?;
     // Departure `label-noise-floor`: responses below the noise floor are
     // zeroed, or histogram equalisation turns sensor noise on flat
     // surfaces into blobs.
     let floor = if cfg.on(Departure::LabelNoiseFloor) {
-        params.label_noise_floor
+        cfg.params.label_noise_floor
     } else {
         0.0
     };
@@ -227,19 +213,7 @@ fn ink_of(
         0.0,
         imgproc::THRESH_TOZERO,
     )?;
-    // Departure `ink-over-noise`: in dim, noisy frames the Weber contrast
-    // of sensor noise on a dark surface reaches the ink level over much of
-    // the frame, the ink density then covers it, and the text's blob
-    // merges with all of it (set 7373's corner orbit: a legible plate
-    // missed in every frame; the contrast's 75th percentile 12 there, 5-6
-    // in clean frames). The ink level rises to a multiple of that
-    // percentile.
-    let mut level = params.label_ink_level * sensitivity;
-    if cfg.on(Departure::InkOverNoise) {
-        if let Some(q) = kept_quantile(&masked, keep_mask, 0.75)? {
-            level = level.max(INK_OVER_NOISE * q);
-        }
-    }
+    let level = ink_level(&masked, keep_mask, cfg, sensitivity)?;
     let mut ink = Mat::default();
     imgproc::threshold(&cut, &mut ink, level, 255.0, imgproc::THRESH_BINARY)?;
     if cfg.on(Departure::InkSpecks) {
@@ -251,6 +225,48 @@ fn ink_of(
         return Ok(None);
     }
     Ok(Some(Ink { cut, ink, level }))
+}
+
+/// The reading's black-hat (`shadowless`) within the keep-mask. Departure
+/// `weber-ink`: the black-hat scales with the light on the plate. As a
+/// Weber contrast, (closing - V) / closing, ink on a hazy or
+/// dim plate reads as it does on a bright one; the floor keeps noise on
+/// dark surfaces from becoming "contrast".
+fn masked_contrast(
+    keep_mask: &Mat,
+    cfg: LabelConfig,
+    closed: &Mat,
+    shadowless: &Mat,
+) -> Result<Mat> {
+    let mut weber = Mat::default();
+    let scaled = if cfg.on(Departure::WeberInk) {
+        let floored = core::max_mat_f64(closed, WEBER_FLOOR)?.to_mat()?;
+        core::divide2(shadowless, &floored, &mut weber, 255.0, core::CV_8U)?;
+        &weber
+    } else {
+        shadowless
+    };
+    let mut masked = Mat::default();
+    core::bitwise_and_def(scaled, keep_mask, &mut masked)?;
+    Ok(masked)
+}
+
+/// The contrast that counts as ink: `--label-ink-level`, scaled by the
+/// reading's sensitivity, and where departure `ink-over-noise` is on at
+/// least [`INK_OVER_NOISE`] times the contrast's 75th percentile. In dim,
+/// noisy frames the Weber contrast of sensor noise on a dark surface
+/// reaches the ink level over much of the frame, the ink density then
+/// covers it, and the text's blob merges with all of it (set 7373's corner
+/// orbit: a legible plate missed in every frame; the contrast's 75th
+/// percentile 12 there, 5-6 in clean frames).
+fn ink_level(masked: &Mat, keep_mask: &Mat, cfg: LabelConfig, sensitivity: f64) -> Result<f64> {
+    let mut level = cfg.params.label_ink_level * sensitivity;
+    if cfg.on(Departure::InkOverNoise) {
+        if let Some(q) = kept_quantile(masked, keep_mask, 0.75)? {
+            level = level.max(INK_OVER_NOISE * q);
+        }
+    }
+    Ok(level)
 }
 
 /// Pass 2: the text regions (255), within the keep-mask.
@@ -511,6 +527,10 @@ fn absorb_loose(plates: Vec<LabelBox>, loose: Vec<LabelBox>, ink: &Mat) -> Resul
 /// their rotation in the image, and two plates side by side stay two even
 /// where the density blur joined their text. Blobs with no such plate are
 /// returned as they are.
+///
+/// Three splits, in this order: each word's window by Otsu, then
+/// ([`Seeded`]) the windows of the level lines of the words still without
+/// a plate, then those of their tilted lines.
 fn grow_plates(
     closed: &Mat,
     keep_mask: &Mat,
@@ -520,98 +540,157 @@ fn grow_plates(
     fp: &LabelSizes,
     rule: PlateRule,
 ) -> Result<(Vec<Rect>, Vec<Rect>)> {
-    let (w, h) = (closed.cols(), closed.rows());
-    let mut plates: Vec<Rect> = Vec::new();
-    let mut loose = Vec::new();
     if words.is_empty() {
-        return Ok((plates, loose));
+        return Ok((Vec::new(), Vec::new()));
     }
-    // Opened with the closing's kernel: particles of marine snow, brighter
-    // than any plate, would take Otsu's bright class for themselves. Once
-    // for the frame: the words' windows overlap.
-    let kernel =
-        imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(fp.close, fp.close))?;
-    let mut opened = Mat::default();
-    imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
-    let window_of = |word: Rect| {
-        let margin = word.width.max(word.height) / 2 + fp.close;
+    let split = Windows::new(closed, ink, params, fp, rule)?;
+    let (mut plates, unplated) = split.word_plates(words)?;
+    let seeded = Seeded { keep: keep_mask };
+    let level_lines = merge_words(unplated.clone());
+    let mut seeded_plates = split.level_line_plates(&plates, &level_lines, seeded)?;
+    let unplated: Vec<Rect> = unplated
+        .into_iter()
+        .filter(|w| !seeded_plates.iter().any(|p| within(p, w)))
+        .collect();
+    split.tilted_line_plates(&unplated, &level_lines, &mut seeded_plates, seeded)?;
+    let loose = unplated
+        .into_iter()
+        .filter(|word| !plates.iter().chain(&seeded_plates).any(|p| within(p, word)))
+        .collect();
+    plates.extend(seeded_plates);
+    Ok((plates, loose))
+}
+
+/// Whether the box `p` holds the box `word` whole.
+fn within(p: &Rect, word: &Rect) -> bool {
+    p.x <= word.x
+        && p.y <= word.y
+        && p.x + p.width >= word.x + word.width
+        && p.y + p.height >= word.y + word.height
+}
+
+/// One frame's image to split and what its plates must show, for the
+/// windows of [`grow_plates`]'s splits.
+struct Windows<'a> {
+    opened: Mat,
+    ink: &'a Mat,
+    params: &'a LabelParams,
+    close: i32,
+    /// The frame's width and height.
+    frame: (i32, i32),
+    rule: PlateRule,
+}
+
+impl<'a> Windows<'a> {
+    /// Opens `closed` with the closing's kernel: particles of marine snow,
+    /// brighter than any plate, would take Otsu's bright class for
+    /// themselves. Once for the frame: the words' windows overlap.
+    fn new(
+        closed: &Mat,
+        ink: &'a Mat,
+        params: &'a LabelParams,
+        fp: &LabelSizes,
+        rule: PlateRule,
+    ) -> Result<Self> {
+        let kernel = imgproc::get_structuring_element_def(
+            imgproc::MORPH_RECT,
+            Size::new(fp.close, fp.close),
+        )?;
+        let mut opened = Mat::default();
+        imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
+        Ok(Windows {
+            opened,
+            ink,
+            params,
+            close: fp.close,
+            frame: (closed.cols(), closed.rows()),
+            rule,
+        })
+    }
+
+    /// The window around `word`: half its longer side and the closing's
+    /// size beyond it on every side, within the frame.
+    fn window_of(&self, word: Rect) -> Rect {
+        let (w, h) = self.frame;
+        let margin = word.width.max(word.height) / 2 + self.close;
         let x0 = (word.x - margin).max(0);
         let y0 = (word.y - margin).max(0);
         let x1 = (word.x + word.width + margin).min(w);
         let y1 = (word.y + word.height + margin).min(h);
         Rect::new(x0, y0, x1 - x0, y1 - y0)
-    };
-    let within = |p: &Rect, word: &Rect| {
-        p.x <= word.x
-            && p.y <= word.y
-            && p.x + p.width >= word.x + word.width
-            && p.y + p.height >= word.y + word.height
-    };
-    let mut unplated = Vec::new();
-    for &word in words {
-        // A word inside a plate already found is that plate's.
-        if plates.iter().any(|p| within(p, &word)) {
-            continue;
-        }
-        let found = plates_in_window(&opened, ink, window_of(word), word, params, None, rule)?;
-        if found.is_empty() {
-            unplated.push(word);
-        } else {
-            plates.extend(found);
-        }
     }
-    // The second split, on whole lines of text: a plate is larger than
-    // the window of one of its words.
-    let seeded = Seeded { keep: keep_mask };
-    let mut seeded_plates = Vec::new();
-    let level_lines = merge_words(unplated.clone());
-    for &line in &level_lines {
-        if plates.iter().any(|p| within(p, &line)) {
-            continue;
-        }
-        seeded_plates.extend(plates_in_window(
-            &opened,
-            ink,
-            window_of(line),
-            line,
-            params,
-            Some(seeded),
-            rule,
-        )?);
+
+    fn plates(&self, word: Rect, seeded: Option<Seeded>) -> Result<Vec<Rect>> {
+        plates_in_window(
+            &self.opened,
+            self.ink,
+            self.window_of(word),
+            word,
+            self.params,
+            seeded,
+            self.rule,
+        )
     }
-    // The third split, on tilted lines of the words still without a plate:
-    // only lines the level join did not make (their windows were split
-    // already), and last, so that words of two level lines are not joined
-    // across them.
-    let unplated: Vec<Rect> = unplated
-        .into_iter()
-        .filter(|w| !seeded_plates.iter().any(|p| within(p, w)))
-        .collect();
-    for line in merge_lines(unplated.clone(), MAX_LINE_TILT_DEG) {
-        if level_lines.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
-            continue;
+
+    /// The first split, by Otsu in each word's window: the plates, and the
+    /// words that none was found for.
+    fn word_plates(&self, words: &[Rect]) -> Result<(Vec<Rect>, Vec<Rect>)> {
+        let mut plates: Vec<Rect> = Vec::new();
+        let mut unplated = Vec::new();
+        for &word in words {
+            // A word inside a plate already found is that plate's.
+            if plates.iter().any(|p| within(p, &word)) {
+                continue;
+            }
+            let found = self.plates(word, None)?;
+            if found.is_empty() {
+                unplated.push(word);
+            } else {
+                plates.extend(found);
+            }
         }
-        seeded_plates.extend(plates_in_window(
-            &opened,
-            ink,
-            window_of(line),
-            line,
-            params,
-            Some(seeded),
-            rule,
-        )?);
+        Ok((plates, unplated))
     }
-    for word in unplated {
-        let plated = plates
-            .iter()
-            .chain(&seeded_plates)
-            .any(|p| within(p, &word));
-        if !plated {
-            loose.push(word);
+
+    /// The second split, on whole lines of text: a plate is larger than
+    /// the window of one of its words. Lines inside a plate of the first
+    /// split are that plate's.
+    fn level_line_plates(
+        &self,
+        plates: &[Rect],
+        level_lines: &[Rect],
+        seeded: Seeded,
+    ) -> Result<Vec<Rect>> {
+        let mut seeded_plates = Vec::new();
+        for &line in level_lines {
+            if plates.iter().any(|p| within(p, &line)) {
+                continue;
+            }
+            seeded_plates.extend(self.plates(line, Some(seeded))?);
         }
+        Ok(seeded_plates)
     }
-    plates.extend(seeded_plates);
-    Ok((plates, loose))
+
+    /// The third split, on tilted lines of the words still without a
+    /// plate: only lines the level join did not make (their windows were
+    /// split already), and last, so that words of two level lines are not
+    /// joined across them.
+    fn tilted_line_plates(
+        &self,
+        unplated: &[Rect],
+        level_lines: &[Rect],
+        seeded_plates: &mut Vec<Rect>,
+        seeded: Seeded,
+    ) -> Result<()> {
+        for line in merge_lines(unplated.to_vec(), MAX_LINE_TILT_DEG) {
+            if level_lines.contains(&line) || seeded_plates.iter().any(|p| within(p, &line)) {
+                continue;
+            }
+            let found = self.plates(line, Some(seeded))?;
+            seeded_plates.extend(found);
+        }
+        Ok(())
+    }
 }
 
 /// Least difference, in grey levels, between a plate and the rest of its
@@ -689,6 +768,22 @@ fn masked_quantile(
     Ok((total >= 16).then(|| quantile_of(&hist, total, q)))
 }
 
+/// Least share of its bounding box a plate's component fills: plates are
+/// compact (a plate turned 45 deg fills a third of its box), and a thin or
+/// ragged component is a beam edge or texture that Otsu caught.
+const PLATE_MIN_FILL_OF_BOX: f64 = 0.25;
+
+/// Least share of the text blob's box that a plate's box covers: a plate
+/// carries a good part of the text blob it was split around.
+const PLATE_MIN_WORD_SHARE: f64 = 0.2;
+
+/// A plate's least contrast as a share of the light it stands in above
+/// the veil (departure 45, see [`veil`]).
+const PLATE_VEIL_CONTRAST: f64 = 0.1;
+
+/// The plates in `window` around the text blob `word`: the window split
+/// into a bright and a dark class (by Otsu, or [`Seeded`]), then each
+/// bright component tested as a plate by [`WindowTest::plate`].
 fn plates_in_window(
     opened: &Mat,
     ink: &Mat,
@@ -698,61 +793,173 @@ fn plates_in_window(
     seeded: Option<Seeded>,
     rule: PlateRule,
 ) -> Result<Vec<Rect>> {
-    let (frame_w, frame_h) = (opened.cols(), opened.rows());
     let sub = Mat::roi(opened, window)?.try_clone()?;
-    let word_area = (word.width as f64) * (word.height as f64);
-    let mut bright = Mat::default();
-    let (level, masked_dark_mean) = match seeded {
-        None => {
-            let level = imgproc::threshold(
-                &sub,
-                &mut bright,
-                0.0,
-                255.0,
-                imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
-            )?;
-            (level, None)
-        }
-        Some(seed) => {
-            let keep = Mat::roi(seed.keep, window)?;
-            let w = Rect::new(
-                word.x - window.x,
-                word.y - window.y,
-                word.width,
-                word.height,
-            );
-            let in_word =
-                |x: i32, y: i32| x >= w.x && y >= w.y && x < w.x + w.width && y < w.y + w.height;
-            let plate = masked_quantile(&sub, &keep, 0.5, in_word)?;
-            let surface = masked_quantile(&sub, &keep, 0.5, |x, y| !in_word(x, y))?;
-            let (Some(plate), Some(surface)) = (plate, surface) else {
-                return Ok(Vec::new());
-            };
-            if plate - surface < PLATE_CONTRAST {
-                return Ok(Vec::new());
-            }
-            let level = 0.5 * (plate + surface);
-            // The mask only steers the levels: marine snow in the overlay
-            // bands is masked as overlay strokes, in holes that would cut
-            // a plate apart.
-            imgproc::threshold(&sub, &mut bright, level, 255.0, imgproc::THRESH_BINARY)?;
-            let mut dark = Mat::default();
-            core::bitwise_not_def(&bright, &mut dark)?;
-            let mut kept_dark = Mat::default();
-            core::bitwise_and_def(&dark, &keep, &mut kept_dark)?;
-            (level, Some(core::mean(&sub, &kept_dark)?[0]))
-        }
+    let split = match seeded {
+        None => otsu_split(&sub)?,
+        Some(seed) => match seeded_split(&sub, seed, window, word)? {
+            Some(split) => split,
+            None => return Ok(Vec::new()),
+        },
     };
-    let parts = components(&bright, 4, Some(&sub))?;
-    // The background of the labelling is the dark class.
-    let dark_mean = masked_dark_mean.unwrap_or(parts.list[0].mean());
+    let parts = components(&split.bright, 4, Some(&sub))?;
+    let test = WindowTest {
+        window,
+        word,
+        frame: (opened.cols(), opened.rows()),
+        // The background of the labelling is the dark class.
+        dark_mean: split.masked_dark_mean.unwrap_or(parts.list[0].mean()),
+        level: split.level,
+        min_ink: if seeded.is_some() {
+            SPLIT_PLATE_INK * params.label_min_ink
+        } else {
+            params.label_min_ink
+        },
+        min_aspect: params.label_min_aspect,
+        rule,
+    };
     let ink_window = Mat::roi(ink, window)?;
     let mut found = Vec::new();
     for (i, part) in parts.list.iter().enumerate().skip(1) {
+        if let Some(plate) = test.plate(i, part, &parts.labels, ink, &ink_window)? {
+            found.push(plate);
+        }
+    }
+    Ok(found)
+}
+
+/// A word's window split into a bright class (255 in `bright`) and a dark
+/// one at the grey level `level`.
+struct WindowSplit {
+    bright: Mat,
+    level: f64,
+    /// The dark class's mean over the kept pixels, where a mask steered
+    /// the split; else the dark component's mean is the dark class's.
+    masked_dark_mean: Option<f64>,
+}
+
+/// The thesis-like split: Otsu over the whole window.
+fn otsu_split(sub: &Mat) -> Result<WindowSplit> {
+    let mut bright = Mat::default();
+    let level = imgproc::threshold(
+        sub,
+        &mut bright,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )?;
+    Ok(WindowSplit {
+        bright,
+        level,
+        masked_dark_mean: None,
+    })
+}
+
+/// The [`Seeded`] split: halfway between the medians of the kept pixels
+/// under the word and around it; `None` where there are too few of either
+/// or they differ by less than [`PLATE_CONTRAST`] (no plate to split).
+fn seeded_split(sub: &Mat, seed: Seeded, window: Rect, word: Rect) -> Result<Option<WindowSplit>> {
+    let keep = Mat::roi(seed.keep, window)?;
+    let w = Rect::new(
+        word.x - window.x,
+        word.y - window.y,
+        word.width,
+        word.height,
+    );
+    let in_word = |x: i32, y: i32| x >= w.x && y >= w.y && x < w.x + w.width && y < w.y + w.height;
+    let plate = masked_quantile(sub, &keep, 0.5, in_word)?;
+    let surface = masked_quantile(sub, &keep, 0.5, |x, y| !in_word(x, y))?;
+    let (Some(plate), Some(surface)) = (plate, surface) else {
+        return Ok(None);
+    };
+    if plate - surface < PLATE_CONTRAST {
+        return Ok(None);
+    }
+    let level = 0.5 * (plate + surface);
+    // The mask only steers the levels: marine snow in the overlay
+    // bands is masked as overlay strokes, in holes that would cut
+    // a plate apart.
+    let mut bright = Mat::default();
+    imgproc::threshold(sub, &mut bright, level, 255.0, imgproc::THRESH_BINARY)?;
+    let mut dark = Mat::default();
+    core::bitwise_not_def(&bright, &mut dark)?;
+    let mut kept_dark = Mat::default();
+    core::bitwise_and_def(&dark, &keep, &mut kept_dark)?;
+    Ok(Some(WindowSplit {
+        bright,
+        level,
+        masked_dark_mean: Some(core::mean(sub, &kept_dark)?[0]),
+    }))
+}
+
+/// What the bright components of one split window are tested against.
+struct WindowTest {
+    window: Rect,
+    word: Rect,
+    /// The frame's width and height.
+    frame: (i32, i32),
+    dark_mean: f64,
+    level: f64,
+    min_ink: f64,
+    min_aspect: f64,
+    rule: PlateRule,
+}
+
+impl WindowTest {
+    /// The plate (frame coordinates) that bright component `i` is, or
+    /// `None`; the tests run cheapest first, the outline's last.
+    fn plate(
+        &self,
+        i: usize,
+        part: &Component,
+        labels: &Mat,
+        ink: &Mat,
+        ink_window: &impl MatTraitConst,
+    ) -> Result<Option<Rect>> {
+        let (window, rule) = (self.window, self.rule);
         let r = part.rect();
-        // A component reaching the window's edge continues beyond it: a
-        // light surface, not a plate. At the frame's edge the frame cuts
-        // the plate, which is still one.
+        let Some(frame_sides) = self.frame_sides(r) else {
+            return Ok(None);
+        };
+        if !self.holds_word(part, r) {
+            return Ok(None);
+        }
+        let contrast = PLATE_CONTRAST.max(PLATE_VEIL_CONTRAST * (self.level - rule.veil).max(0.0));
+        if part.mean() - self.dark_mean < contrast {
+            return Ok(None);
+        }
+        if ink_fraction(ink_window, r)? < self.min_ink {
+            return Ok(None);
+        }
+        let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
+        // Cut by the frame, part of the outline is the frame's: the text
+        // must vouch for it as for a text box without a plate (dark
+        // patches at the edge of real pool frames have two or three
+        // strokes, the far plate cut at the top of the view 7 to 15).
+        let letters = if frame_sides > 0 {
+            MIN_LETTERS
+        } else {
+            rule.min_letters
+        };
+        if letters_in(ink, plate)? < letters {
+            return Ok(None);
+        }
+        let mut component = Mat::default();
+        core::compare(labels, &Scalar::all(i as f64), &mut component, core::CMP_EQ)?;
+        let shape = plate_shape(&component)?;
+        if !shape.is_plate(self.min_aspect) || shape.fill < rule.min_fill {
+            return Ok(None);
+        }
+        Ok(Some(plate))
+    }
+
+    /// How many sides of the frame the component box `r` (window
+    /// coordinates) touches; `None` where it is no plate by where it lies.
+    /// A component reaching the window's edge continues beyond it: a
+    /// light surface, not a plate. At the frame's edge the frame cuts the
+    /// plate, which is still one; cut by the frame on two sides, it is the
+    /// corner of some surface.
+    fn frame_sides(&self, r: Rect) -> Option<usize> {
+        let (window, (frame_w, frame_h)) = (self.window, self.frame);
         let inside_x = (r.x > 0 || window.x == 0)
             && (r.x + r.width < window.width || window.x + window.width == frame_w);
         let inside_y = (r.y > 0 || window.y == 0)
@@ -766,61 +973,25 @@ fn plates_in_window(
         .iter()
         .filter(|t| **t)
         .count();
-        // Cut by the frame on two sides, it is the corner of some surface.
-        if !(inside_x && inside_y) || frame_sides > 1 {
-            continue;
-        }
+        (inside_x && inside_y && frame_sides <= 1).then_some(frame_sides)
+    }
+
+    /// Whether the component is compact and covers a good part of the
+    /// word (see [`PLATE_MIN_FILL_OF_BOX`], [`PLATE_MIN_WORD_SHARE`]).
+    fn holds_word(&self, part: &Component, r: Rect) -> bool {
+        let (window, word) = (self.window, self.word);
+        let word_area = (word.width as f64) * (word.height as f64);
         let area = part.area as f64;
         let box_area = (r.width as f64) * (r.height as f64);
-        // Plates are compact (a plate turned 45 deg fills a third of its
-        // box): a thin or ragged component is a beam edge or texture that
-        // Otsu caught. And a plate carries a good part of its text blob.
         let overlap =
             (r.x + r.width).min(word.x - window.x + word.width) - r.x.max(word.x - window.x);
         let overlap_y =
             (r.y + r.height).min(word.y - window.y + word.height) - r.y.max(word.y - window.y);
         let shared = (overlap.max(0) as f64) * (overlap_y.max(0) as f64);
-        if box_area <= 0.0 || area < 0.25 * box_area || shared < 0.2 * word_area {
-            continue;
-        }
-        if part.mean() - dark_mean < PLATE_CONTRAST.max(0.1 * (level - rule.veil).max(0.0)) {
-            continue;
-        }
-        let min_ink = if seeded.is_some() {
-            SPLIT_PLATE_INK * params.label_min_ink
-        } else {
-            params.label_min_ink
-        };
-        if ink_fraction(&ink_window, r)? < min_ink {
-            continue;
-        }
-        let plate = Rect::new(window.x + r.x, window.y + r.y, r.width, r.height);
-        // Cut by the frame, part of the outline is the frame's: the text
-        // must vouch for it as for a text box without a plate (dark
-        // patches at the edge of real pool frames have two or three
-        // strokes, the far plate cut at the top of the view 7 to 15).
-        let letters = if frame_sides > 0 {
-            MIN_LETTERS
-        } else {
-            rule.min_letters
-        };
-        if letters_in(ink, plate)? < letters {
-            continue;
-        }
-        let mut component = Mat::default();
-        core::compare(
-            &parts.labels,
-            &Scalar::all(i as f64),
-            &mut component,
-            core::CMP_EQ,
-        )?;
-        let shape = plate_shape(&component)?;
-        if !shape.is_plate(params.label_min_aspect) || shape.fill < rule.min_fill {
-            continue;
-        }
-        found.push(plate);
+        box_area > 0.0
+            && area >= PLATE_MIN_FILL_OF_BOX * box_area
+            && shared >= PLATE_MIN_WORD_SHARE * word_area
     }
-    Ok(found)
 }
 
 /// Departure 49: a plate split around a whole line of words (the seeded
