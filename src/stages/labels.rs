@@ -710,9 +710,6 @@ struct Seeded<'a> {
     keep: &'a Mat,
 }
 
-/// The `q` quantile of `masked` over the pixels `keep` sets, where
-/// `masked` is zero elsewhere (so the others are taken out of bin 0): one
-/// fast histogram of the frame instead of a masked scan.
 /// The veiling light of hazy water in the image `reading` splits: the
 /// frame's darkest percentile above [`VEIL_BASE`], light that every
 /// surface carries whatever its own shade (backscatter between camera and
@@ -739,6 +736,9 @@ fn veil(pre: &Preprocessed, reading: Reading, words: &[Rect]) -> Result<f64> {
 /// false labels 27 -> 54) and cost a false label on the CI gate set.
 const VEIL_BASE: f64 = 40.0;
 
+/// The `q` quantile of `masked` over the pixels `keep` sets, where
+/// `masked` is zero elsewhere (so the others are taken out of bin 0): one
+/// fast histogram of the frame instead of a masked scan.
 fn kept_quantile(masked: &Mat, keep: &Mat, q: f64) -> Result<Option<f64>> {
     let mut hist = histogram(masked)?;
     let total = masked.total() as u64;
