@@ -72,6 +72,12 @@ pub struct Metrics {
 
     pub open_water_frames: usize,
     pub false_structure_rate: Option<f64>,
+    /// Of the guided frames with no top edge in view: the fraction that
+    /// say `search`, and the fraction that claim a reference edge (a
+    /// `rotation`). A wrong answer is worse than none.
+    pub blind_frames: usize,
+    pub search_when_blind: Option<f64>,
+    pub reference_when_blind: Option<f64>,
 }
 
 #[derive(Serialize, Debug, Clone, PartialEq)]
@@ -163,6 +169,7 @@ impl EvalReport {
             "label P/R/F1",
             "faint found",
             "false structure",
+            "search when blind",
         ];
         let mut rows: Vec<Vec<String>> = vec![header.iter().map(|s| s.to_string()).collect()];
         let named = self.scenarios.iter().map(|(n, m)| (n.as_str(), m));
@@ -236,6 +243,7 @@ fn table_row(name: &str, m: &Metrics) -> Vec<String> {
             format!("{}/{}", m.label_faint_hits, m.label_faint)
         },
         pct(m.false_structure_rate),
+        pct(m.search_when_blind),
     ]
 }
 
@@ -254,6 +262,12 @@ fn as_frame(v: &Value) -> Option<i64> {
             .filter(|f| f.fract() == 0.0 && f.abs() < 9.0e15)
             .map(|f| f as i64)
     })
+}
+
+/// A label as the format writes it, `{"bbox": [x, y, w, h], ...}` (other
+/// fields such as `text` ignored), or a bare `[x, y, w, h]` array.
+fn as_label_box(v: &Value) -> Option<[f64; 4]> {
+    as_box(v.get("bbox").unwrap_or(v))
 }
 
 /// Reads a `[x, y, w, h]` array; anything else is not a box.
@@ -302,7 +316,7 @@ impl TruthFrame {
         let boxes = |name: &str| -> Vec<[f64; 4]> {
             v.get(name)
                 .and_then(Value::as_array)
-                .map(|a| a.iter().filter_map(as_box).collect())
+                .map(|a| a.iter().filter_map(as_label_box).collect())
                 .unwrap_or_default()
         };
         let labels = boxes("labels");
@@ -327,11 +341,7 @@ impl TruthFrame {
 fn guidance_boxes(g: &Value) -> Vec<[f64; 4]> {
     g.get("labels")
         .and_then(Value::as_array)
-        .map(|a| {
-            a.iter()
-                .filter_map(|l| as_box(l.get("bbox").unwrap_or(l)))
-                .collect()
-        })
+        .map(|a| a.iter().filter_map(as_label_box).collect())
         .unwrap_or_default()
 }
 
@@ -408,6 +418,9 @@ struct FrameScore {
     sway_correct: Option<bool>,
     labels: LabelScore,
     false_structure: Option<bool>,
+    /// A guided frame with no top edge in view: (said `search`, claimed
+    /// a reference edge).
+    blind: Option<(bool, bool)>,
 }
 
 impl FrameScore {
@@ -452,7 +465,16 @@ impl FrameScore {
             g.is_some_and(|g| g.get("suggestion").and_then(Value::as_str) != Some("search"))
         });
 
+        let blind = match g {
+            Some(g) if !vis => Some((
+                g.get("suggestion").and_then(Value::as_str) == Some("search"),
+                rotation.is_some(),
+            )),
+            _ => None,
+        };
+
         FrameScore {
+            blind,
             guided: g.is_some(),
             turn,
             yaw_abs_err,
@@ -484,6 +506,9 @@ struct Tally {
     label_faint_hits: usize,
     open_water_frames: usize,
     false_structure: usize,
+    blind_frames: usize,
+    blind_search: usize,
+    blind_reference: usize,
 }
 
 impl Tally {
@@ -512,6 +537,11 @@ impl Tally {
         self.label_fn += s.labels.fn_;
         self.label_faint += s.labels.faint;
         self.label_faint_hits += s.labels.faint_hits;
+        if let Some((search, reference)) = s.blind {
+            self.blind_frames += 1;
+            self.blind_search += usize::from(search);
+            self.blind_reference += usize::from(reference);
+        }
         if let Some(false_structure) = s.false_structure {
             self.open_water_frames += 1;
             self.false_structure += usize::from(false_structure);
@@ -549,6 +579,9 @@ impl Tally {
             },
             open_water_frames: self.open_water_frames,
             false_structure_rate: ratio(self.false_structure, self.open_water_frames),
+            blind_frames: self.blind_frames,
+            search_when_blind: ratio(self.blind_search, self.blind_frames),
+            reference_when_blind: ratio(self.blind_reference, self.blind_frames),
         }
     }
 }
@@ -806,6 +839,41 @@ mod tests {
         assert!(close(m.label_precision, 2.0 / 3.0));
         assert!(close(m.label_recall, 2.0 / 3.0));
         assert!(close(m.label_f1, 2.0 / 3.0));
+    }
+
+    #[test]
+    fn truth_labels_as_objects_with_bbox_and_extra_fields_are_read() {
+        let mut t = labelled_truth(0, &[]);
+        t["labels"] = json!([
+            {"bbox": [10.0, 10.0, 100.0, 40.0], "text": "HV-07", "wear": 0.3},
+            [300.0, 10.0, 80.0, 30.0]
+        ]);
+        t["faint_labels"] = json!([{"bbox": [500.0, 10.0, 80.0, 30.0]}]);
+        t["plate_colour"] = json!("white");
+        let g = labelled_guidance(0, &[[12.0, 11.0, 98.0, 38.0], [500.0, 10.0, 80.0, 30.0]]);
+        let m = overall(&[g], &[t]);
+        assert_eq!((m.label_tp, m.label_fp, m.label_fn), (1, 0, 1));
+        assert_eq!((m.label_faint, m.label_faint_hits), (1, 1));
+    }
+
+    #[test]
+    fn search_and_reference_when_blind_count_guided_blind_frames() {
+        let blind = |frame: i64| json!({"frame": frame, "psi_deg": 0.0, "structure_visible": false, "labels": []});
+        let truth = [blind(0), blind(1), blind(2), blind(3), truth(4, 10.0, 0.0)];
+        let guidance = [
+            no_rot(0),
+            no_rot(1),
+            rot(2, "left", 5.0),
+            rot(4, "left", -10.0),
+        ];
+        let m = overall(&guidance, &truth);
+        // Frame 3 has no guidance line: it answers nothing either way.
+        assert_eq!(m.blind_frames, 3);
+        assert!(close(m.search_when_blind, 2.0 / 3.0));
+        assert!(close(m.reference_when_blind, 1.0 / 3.0));
+        assert!(close(m.false_structure_rate, 1.0 / 4.0));
+        let report = evaluate(&guidance, &truth).unwrap();
+        assert!(report.table().contains("search when blind"));
     }
 
     #[test]
