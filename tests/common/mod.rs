@@ -58,7 +58,12 @@ pub fn real_data(sub: &str) -> Option<PathBuf> {
              beside the checkout), or unset ROVVISION_REQUIRE_DATA to skip"
         );
     }
-    eprintln!(
+    // Written to the process's stderr, not through eprintln!, which the
+    // test harness captures for passing tests: the notice must show in a
+    // plain `cargo test`.
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
         "skipped: {test}: real images not found at {path}; set ROVVISION_DATA=<dir> \
          (or put shared/data beside the checkout) to run it"
     );
