@@ -3,6 +3,7 @@
 
 pub mod noise;
 pub mod render;
+pub mod seabed;
 
 use crate::geometry::Camera;
 use anyhow::Result;
@@ -20,16 +21,19 @@ pub enum Scenario {
     RandomWalk,
     LabelCloseup,
     OpenWater,
+    /// Over bare seabed under the lamp, no module in view ([`seabed`]).
+    Seabed,
 }
 
 impl Scenario {
-    pub const ALL: [Scenario; 6] = [
+    pub const ALL: [Scenario; 7] = [
         Scenario::RotationSweep,
         Scenario::LateralSweep,
         Scenario::CornerOrbit,
         Scenario::RandomWalk,
         Scenario::LabelCloseup,
         Scenario::OpenWater,
+        Scenario::Seabed,
     ];
 
     pub fn name(self) -> &'static str {
@@ -40,6 +44,7 @@ impl Scenario {
             Scenario::RandomWalk => "random_walk",
             Scenario::LabelCloseup => "label_closeup",
             Scenario::OpenWater => "open_water",
+            Scenario::Seabed => "seabed",
         }
     }
 
@@ -67,6 +72,9 @@ pub struct Clip {
     pub env: Environment,
     pub poses: Vec<Pose>,
     pub exposures: Vec<f64>,
+    /// The seabed scenario's look (its camera is `camera`, drawn with it;
+    /// `spec`'s field of view and tilt are not used); None for the others.
+    pub seabed: Option<seabed::Seabed>,
 }
 
 const WORDS: [&str; 8] = ["V-", "XV ", "HV-", "PV", "CV-", "BV ", "ESD ", "MV-"];
@@ -375,6 +383,7 @@ fn trajectory(
         Scenario::RandomWalk => random_walk(&start, rng),
         Scenario::LabelCloseup => return label_closeup(&start, rng),
         Scenario::OpenWater => start.sweep(|t| (40.0 * (t - 0.5), 0.0)),
+        Scenario::Seabed => unreachable!("seabed paths are seabed::random_path"),
     };
     (poses, vec![1.0; n])
 }
@@ -461,6 +470,9 @@ pub fn make_clip(scenario: Scenario, spec: ClipSpec, seed: u64) -> Result<Clip> 
         seed.wrapping_mul(31)
             .wrapping_add(scenario as u64 * 1_000_003),
     );
+    if scenario == Scenario::Seabed {
+        return seabed_clip(spec, &mut rng);
+    }
     let module = if scenario == Scenario::OpenWater {
         None
     } else {
@@ -476,15 +488,50 @@ pub fn make_clip(scenario: Scenario, spec: ClipSpec, seed: u64) -> Result<Clip> 
         env,
         poses,
         exposures,
+        seabed: None,
+    })
+}
+
+/// A seabed clip. The draws go in a fixed order: the seabed and camera
+/// ([`seabed::random_seabed`]), the environment (overlay, blur, noise,
+/// seed) with denser, gain-scaled snow, the path, then the debris.
+fn seabed_clip(spec: ClipSpec, rng: &mut Rng) -> Result<Clip> {
+    let mut sb = seabed::random_seabed(rng);
+    let mut env = random_environment(rng, Scenario::Seabed);
+    // From sparse to dense snow, lit by the lamp, scaled with the gain.
+    env.snow = rng.range(30f64.ln(), 5000f64.ln()).exp() as usize;
+    env.light_power = rng.range(6.0, 30.0);
+    env.exposure = sb.target;
+    env.noise_sigma = rng.range(1.0, 7.0);
+    let poses = seabed::random_path(rng, spec.frames);
+    let camera = Camera::from_hfov(spec.width, spec.height, sb.hfov_deg, sb.tilt_deg);
+    sb.debris = seabed::place_debris(rng, &camera, &poses);
+    if let Some(first) = poses.first() {
+        seabed::set_gain(&mut sb, &camera, first);
+    }
+    Ok(Clip {
+        scenario: Scenario::Seabed,
+        spec,
+        camera,
+        module: None,
+        env,
+        exposures: vec![1.0; poses.len()],
+        poses,
+        seabed: Some(sb),
     })
 }
 
 impl Clip {
-    /// Renders frame `i` with a pose of the caller's choosing (for `sim`).
+    /// Renders frame `i` with a pose of the caller's choosing (for `sim`);
+    /// for `seabed` a pose is a heading, a position and an altitude
+    /// (see [`seabed`]).
     pub fn render_pose(&self, pose: &Pose, exposure: f64, frame_seed: u64) -> Result<(Mat, Truth)> {
         let mut env = self.env.clone();
         env.exposure *= exposure;
         env.seed ^= frame_seed.wrapping_mul(0x9E37_79B9);
+        if let Some(sb) = &self.seabed {
+            return seabed::render(sb, &self.camera, pose, &env);
+        }
         render::render(
             &self.camera,
             self.spec.hfov_deg,

@@ -38,7 +38,8 @@ impl Rng {
     }
 }
 
-fn hash2(x: i64, y: i64, seed: u64) -> f64 {
+/// A hash of a lattice point, uniform in [0, 1).
+pub(crate) fn hash2(x: i64, y: i64, seed: u64) -> f64 {
     let mut h = (x as u64).wrapping_mul(0x9E37_79B1_85EB_CA87)
         ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
         ^ seed;

@@ -592,7 +592,12 @@ fn ray_cast(scene: &Scene) -> RayCast {
 /// (`depth`), brighter the nearer they are (the lamp is at the camera).
 /// Draws from its own RNG, seeded from `env.seed`: x, y and range for
 /// every particle, then its size only for a particle not hidden.
-fn add_marine_snow(img: &mut Mat, depth: &[f64], camera: &Camera, env: &Environment) -> Result<()> {
+pub(super) fn add_marine_snow(
+    img: &mut Mat,
+    depth: &[f64],
+    camera: &Camera,
+    env: &Environment,
+) -> Result<()> {
     let (w, h) = (img.cols(), img.rows());
     let mut rng = Rng::new(env.seed ^ 0xABCD);
     for _ in 0..env.snow {
@@ -652,7 +657,7 @@ fn add_particle(img: &mut Mat, centre: CvPoint, radius: f64, colour: Scalar) -> 
 
 /// The lens and the water's forward scatter: a Gaussian blur of
 /// `env.blur_sigma` px (none below 0.05 px, where it would round away).
-fn blur_optics(img: &mut Mat, env: &Environment) -> Result<()> {
+pub(super) fn blur_optics(img: &mut Mat, env: &Environment) -> Result<()> {
     if env.blur_sigma > 0.05 {
         let mut b = Mat::default();
         imgproc::gaussian_blur(
@@ -671,7 +676,7 @@ fn blur_optics(img: &mut Mat, env: &Environment) -> Result<()> {
 /// Gaussian sensor noise of `env.noise_sigma` grey levels from OpenCV's
 /// RNG, seeded from `env.seed`. It is added in 16-bit signed so that
 /// negative noise darkens instead of wrapping; the sum saturates to 8 bits.
-fn add_sensor_noise(img: &mut Mat, env: &Environment) -> Result<()> {
+pub(super) fn add_sensor_noise(img: &mut Mat, env: &Environment) -> Result<()> {
     if env.noise_sigma > 0.0 {
         let (w, h) = (img.cols(), img.rows());
         let mut noise = Mat::new_rows_cols_with_default(h, w, core::CV_16SC3, Scalar::all(0.0))?;
@@ -689,7 +694,7 @@ fn add_sensor_noise(img: &mut Mat, env: &Environment) -> Result<()> {
 /// The overlay text burned in last, as a ROV's video overlay is: it is
 /// not blurred or noised. The same lines ([`overlay_lines`]) give the
 /// boxes that hide labels in the truth.
-fn draw_overlay(img: &mut Mat, env: &Environment) -> Result<()> {
+pub(super) fn draw_overlay(img: &mut Mat, env: &Environment) -> Result<()> {
     for line in overlay_lines(env, img.rows())? {
         imgproc::put_text(
             img,
