@@ -373,10 +373,8 @@ impl Seabed {
         }
         let pt = fbm(p[0] * self.patch.0, p[1] * self.patch.0, seed ^ 41);
         let pw = self.patch.1 * smoothstep(0.45, 0.75, pt);
-        let mut albedo = [0.0; 3];
-        for c in 0..3 {
-            albedo[c] = self.sand[c] * k * (1.0 + pw * (self.patch_tint[c] - 1.0));
-        }
+        let mut albedo: Rgb =
+            std::array::from_fn(|c| self.sand[c] * k * (1.0 + pw * (self.patch_tint[c] - 1.0)));
         let (mut sx, mut sy) = (0.0, 0.0);
         for (i, r) in self.ripples.iter().enumerate() {
             let fade = smoothstep(2.0, 5.0, r.wavelength / fp);
@@ -461,6 +459,11 @@ impl Seabed {
                     (i as f64 + 0.25 + 0.5 * h(1)) * cs,
                     (j as f64 + 0.25 + 0.5 * h(2)) * cs,
                 ];
+                // Nothing of the stone (at most 1.8 r long, lumpy, its
+                // shadow at most 1.2 r off) reaches beyond 4.2 r.
+                if (p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) > (4.2 * r).powi(2) {
+                    continue;
+                }
                 let elong = 1.0 + 0.8 * h(4);
                 let ang = PI * h(5);
                 let (ca, sa) = (ang.cos(), ang.sin());
@@ -480,16 +483,18 @@ impl Seabed {
                     let tone = if light {
                         1.15 + 0.5 * h(7)
                     } else {
-                        0.35 + 0.6 * h(7)
+                        0.45 + 0.55 * h(7)
                     };
                     let tint = [0.9 + 0.2 * h(8), 1.0, 0.9 + 0.25 * h(9)];
                     let mottle =
                         0.85 + 0.3 * value_noise(p[0] / r * 1.5, p[1] / r * 1.5, layer.seed ^ 77);
                     let z = (1.0 - dist.min(1.0).powi(2)).sqrt();
+                    // A low, rounded top: lit fairly evenly by the lamp at the
+                    // camera, darker towards the rim.
                     let n = normalise([
-                        (p[0] - centre[0]) / (r * elong),
-                        (p[1] - centre[1]) / (r * elong),
-                        z,
+                        0.7 * (p[0] - centre[0]) / (r * elong),
+                        0.7 * (p[1] - centre[1]) / (r * elong),
+                        z + 0.4,
                     ]);
                     let cover = 1.0 - smoothstep(1.0 - edge, 1.0 + edge, dist);
                     let mut a = [0.0; 3];
@@ -639,11 +644,10 @@ impl<'a> View<'a> {
         let n = s.normal;
         let lambert = -(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]);
         let light = s.shade * (beam * lambert.max(0.0) / (t * t) + self.sb.ambient * n[2]);
-        let mut col = [0.0; 3];
-        for c in 0..3 {
+        let col: Rgb = std::array::from_fn(|c| {
             let e = (-self.sb.attenuation[c] * t).exp();
-            col[c] = s.albedo[c] * light * e * e;
-        }
+            s.albedo[c] * light * e * e
+        });
         (col, t, beam)
     }
 
