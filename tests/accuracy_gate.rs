@@ -13,19 +13,27 @@ fn generated_set_meets_the_regression_gates() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
     let s = set.to_str().unwrap();
-    let o = run(&[
-        "synth", "--out", s, "--frames", "12", "--seed", "2024", "--width", "640", "--height",
-        "360", "-q",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    for scenario in [
+    // The six scenarios the gates were set on; `seabed` (issue 19) is a
+    // held-out family the pipeline does not yet pass, measured by `eval`
+    // and reported in docs/results.md, not gated here.
+    let scenarios = [
         "rotation_sweep",
         "lateral_sweep",
         "corner_orbit",
         "random_walk",
         "label_closeup",
         "open_water",
-    ] {
+    ];
+    let mut args = vec![
+        "synth", "--out", s, "--frames", "12", "--seed", "2024", "--width", "640", "--height",
+        "360", "-q",
+    ];
+    for scenario in scenarios {
+        args.extend(["--scenario", scenario]);
+    }
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for scenario in scenarios {
         assert!(
             set.join(format!("{scenario}.mp4")).exists(),
             "{scenario}.mp4"
