@@ -11,8 +11,6 @@ use std::fmt::Write as _;
 /// parameter table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Check {
-    /// Any finite value.
-    Finite,
     /// Greater than zero and finite.
     Positive,
     /// Zero or more and finite.
@@ -33,7 +31,6 @@ impl Check {
     /// `None` when `value` is valid, else why not, naming `flag`.
     pub fn fails(self, flag: &str, value: f64) -> Option<String> {
         let ok = match self {
-            Check::Finite => value.is_finite(),
             Check::Positive => value > 0.0 && value.is_finite(),
             Check::NonNegative => value >= 0.0 && value.is_finite(),
             Check::Open(a, b) => value > a && value < b,
@@ -48,7 +45,6 @@ impl Check {
     /// The range in words, as the error messages and the table give it.
     pub fn describe(self) -> String {
         match self {
-            Check::Finite => "a number".into(),
             Check::Positive => "positive".into(),
             Check::NonNegative => "zero or more".into(),
             Check::Open(a, b) => format!("in ({a}, {b})"),

@@ -193,6 +193,32 @@ pub struct Truth {
     pub standoff_m: f64,
 }
 
+impl Truth {
+    /// A frame with no side, structure or labels in view (open water, the
+    /// seabed, or a module frame before its side is found).
+    pub fn without_structure(
+        camera: &Camera,
+        (hfov_deg, tilt_deg): (f64, f64),
+        pose: &Pose,
+        standoff_m: f64,
+    ) -> Truth {
+        Truth {
+            psi_deg: 0.0,
+            lateral_m: 0.0,
+            structure_visible: false,
+            labels: Vec::new(),
+            faint_labels: Vec::new(),
+            side: "none",
+            hfov_deg,
+            tilt_deg,
+            width: camera.width as u32,
+            height: camera.height as u32,
+            camera_height_m: pose.camera_height_m,
+            standoff_m,
+        }
+    }
+}
+
 struct Frame {
     along: [f64; 2],
     into: [f64; 2],
@@ -807,20 +833,7 @@ fn ground_truth(
     module: Option<&Module>,
     env: &Environment,
 ) -> Result<Truth> {
-    let mut truth = Truth {
-        psi_deg: 0.0,
-        lateral_m: 0.0,
-        structure_visible: false,
-        labels: Vec::new(),
-        faint_labels: Vec::new(),
-        side: "none",
-        hfov_deg,
-        tilt_deg,
-        width: camera.width as u32,
-        height: camera.height as u32,
-        camera_height_m: pose.camera_height_m,
-        standoff_m: pose.standoff_m,
-    };
+    let mut truth = Truth::without_structure(camera, (hfov_deg, tilt_deg), pose, pose.standoff_m);
     let Some(m) = module else { return Ok(truth) };
     let overlay = overlay_lines(env, camera.height as i32)?;
     if let Some(side) = reference_side(camera, fr, m) {

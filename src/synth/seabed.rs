@@ -697,20 +697,8 @@ pub fn set_gain(sb: &mut Seabed, camera: &Camera, pose: &Pose) {
 /// The truth of a seabed frame, as open water's: no side, no structure,
 /// no labels, psi and lateral 0; the camera height is the altitude.
 pub fn truth(sb: &Seabed, camera: &Camera, pose: &Pose) -> Truth {
-    Truth {
-        psi_deg: 0.0,
-        lateral_m: 0.0,
-        structure_visible: false,
-        labels: Vec::new(),
-        faint_labels: Vec::new(),
-        side: "none",
-        hfov_deg: sb.hfov_deg,
-        tilt_deg: sb.tilt_deg,
-        width: camera.width as u32,
-        height: camera.height as u32,
-        camera_height_m: pose.camera_height_m,
-        standoff_m: 0.0,
-    }
+    // The pose's standoff is the drift position here; no side to stand off from.
+    Truth::without_structure(camera, (sb.hfov_deg, sb.tilt_deg), pose, 0.0)
 }
 
 /// Renders one seabed frame: the lit seabed (rows in bands over up to 8
