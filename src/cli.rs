@@ -198,7 +198,7 @@ pub struct SynthArgs {
     /// Output directory: <scenario>.mp4 (or <scenario>/frame_NNNNNN.png) and <scenario>.gt.jsonl.
     #[arg(long, short)]
     pub out: PathBuf,
-    /// Scenarios to render (repeatable): rotation_sweep, lateral_sweep, corner_orbit, random_walk, label_closeup, open_water, seabed (no module: a lit seabed with randomised sand, ripples, stones, debris, lamp, water and camera), or all.
+    /// Scenarios to render (repeatable): rotation_sweep, lateral_sweep, corner_orbit, random_walk, label_closeup, open_water, seabed (no module: a lit seabed with randomised sand, ripples, stones, debris, lamp, water and camera), top_closeup (low over the top plate, no edge in view), or all.
     #[arg(long)]
     pub scenario: Vec<String>,
     /// Frames per scenario.

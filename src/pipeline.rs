@@ -3,6 +3,7 @@
 use crate::geometry::{Camera, PixelScale, Point};
 use crate::params::{Departure, FrameSizes, Params};
 use crate::stages::classify::{classify_merged, EdgeEvidence};
+use crate::stages::confidence::{measure_candidates, Candidate, EvidenceContext};
 use crate::stages::edges::edge_map;
 use crate::stages::hough::{hough_lines, VotedLine};
 use crate::stages::interference::interference_mask;
@@ -12,7 +13,7 @@ use crate::stages::overlay::overlay_mask;
 use crate::stages::preprocess::{preprocess, to_bgr8, Preprocessed};
 use crate::stages::refine::{RefineConfig, Segment};
 use crate::stages::rotation::{
-    estimate_rotation, maneuver, reference_candidates, reference_line, surface_edges,
+    edge_widths, estimate_rotation, maneuver, reference_candidates, reference_line, surface_edges,
     ClassifiedLine, Maneuver, Rotation, SurfaceRules,
 };
 use crate::stages::suggestion::{suggest, Suggestion};
@@ -36,11 +37,15 @@ pub struct FrameAnalysis {
     pub lines: Vec<ClassifiedLine>,
     /// The lines that could be the reference edge (surface edges, level
     /// enough and long enough), for tracking it across video frames.
-    pub candidates: Vec<ClassifiedLine>,
+    pub candidates: Vec<Candidate>,
     /// The reference was taken from `candidates` to agree with the edge
     /// tracked over the previous frames, not by the single-frame rule.
     pub reference_from_track: bool,
     pub rotation: Option<Rotation>,
+    /// The reference line the frame's rule chose, what supports it and how
+    /// sure it is; kept when it was not sure enough to give `rotation`
+    /// (the frame then says search), for the video track to judge.
+    pub reference: Option<Candidate>,
     pub maneuver: Option<Maneuver>,
     pub vanishing_point: Option<Point>,
     pub translation: Option<Translation>,
@@ -96,8 +101,11 @@ impl FrameAnalysis {
             s.start = k.point(s.start);
             s.end = k.point(s.end);
         };
-        for l in self.lines.iter_mut().chain(self.candidates.iter_mut()) {
+        for l in self.lines.iter_mut() {
             segment(&mut l.segment);
+        }
+        for c in self.candidates.iter_mut().chain(self.reference.iter_mut()) {
+            segment(&mut c.line.segment);
         }
         if let Some(r) = &mut self.rotation {
             segment(&mut r.reference.segment);
@@ -347,7 +355,7 @@ impl Pipeline {
         };
         lap(&mut t.labels);
 
-        let g = self.guidance(&pre, &lines, &hough, &labels, evidence, &camera, &fp);
+        let g = self.guidance(&pre, &lines, &hough, &labels, evidence, &camera, &fp)?;
         lap(&mut t.guidance);
         let suggestion = suggest(g.rotation.as_ref(), g.translation.as_ref());
         Ok(FrameAnalysis {
@@ -359,6 +367,7 @@ impl Pipeline {
             candidates: g.candidates,
             reference_from_track: false,
             rotation: g.rotation,
+            reference: g.reference,
             maneuver: g.maneuver,
             vanishing_point: g.vanishing_point,
             translation: g.translation,
@@ -417,7 +426,7 @@ impl Pipeline {
         evidence: Option<&EdgeEvidence>,
         camera: &Camera,
         fp: &FrameSizes,
-    ) -> Guidance {
+    ) -> Result<Guidance> {
         let p = &self.params;
         let on = |d| p.departures.on(d);
         let surface = surface_edges(
@@ -432,14 +441,23 @@ impl Pipeline {
         );
         let min_length =
             on(Departure::RefineLines).then_some(p.guidance.reference_min_length * fp.width as f64);
-        let candidates = reference_candidates(&surface, min_length)
-            .into_iter()
-            .copied()
-            .collect();
-        let rotation = reference_line(&surface, min_length, camera, REFERENCE_FAMILY_DEG)
-            .map(|r| estimate_rotation(r, camera, p.guidance.yaw_tolerance_deg));
+        let chosen = reference_line(&surface, min_length, camera, REFERENCE_FAMILY_DEG);
+        let (candidates, reference) = measure_candidates(
+            &reference_candidates(&surface, min_length),
+            chosen,
+            &EvidenceContext {
+                lines: &surface,
+                gray: &pre.gray,
+                camera,
+                widths: edge_widths(fp.scale),
+                family_tol_deg: REFERENCE_FAMILY_DEG,
+            },
+        )?;
+        let rotation = reference
+            .filter(|c| self.sure_enough(c, 1.0))
+            .map(|c| estimate_rotation(c.line, camera, p.guidance.yaw_tolerance_deg));
         let robust = on(Departure::RobustVanishingPoint);
-        Guidance {
+        Ok(Guidance {
             candidates,
             maneuver: rotation
                 .as_ref()
@@ -449,7 +467,8 @@ impl Pipeline {
                 .as_ref()
                 .map(|r| self.translation_of(r, lines, camera, fp)),
             rotation,
-        }
+            reference,
+        })
     }
 
     /// The lateral target of `rotation`'s reference edge (docs/format.md section 4).
@@ -477,12 +496,30 @@ impl Pipeline {
         )
     }
 
+    /// Whether `c` is sure enough to guide by: its confidence at least
+    /// `share` of --min-confidence (a track already followed may go on
+    /// with less); always, with departure `reference-confidence` off.
+    pub fn sure_enough(&self, c: &Candidate, share: f64) -> bool {
+        !self.params.departures.on(Departure::ReferenceConfidence)
+            || c.confidence >= share * self.params.guidance.min_confidence
+    }
+
+    /// Takes the guidance of `a` back: its reference is not to be guided
+    /// by (the video track has not confirmed it), so the frame says search.
+    pub fn withhold(&self, a: &mut FrameAnalysis) {
+        a.rotation = None;
+        a.maneuver = None;
+        a.translation = None;
+        a.suggestion = suggest(None, None);
+    }
+
     /// Redoes the guidance of `a` (rotation, manoeuvre, lateral target,
     /// suggestion) with `reference` as the reference edge: the temporal
     /// filter's choice among the frame's own candidates.
-    pub fn guide_with_reference(&self, a: &mut FrameAnalysis, reference: ClassifiedLine) {
+    pub fn guide_with_reference(&self, a: &mut FrameAnalysis, reference: Candidate) {
         let g = &self.params.guidance;
-        let rotation = estimate_rotation(reference, &a.camera, g.yaw_tolerance_deg);
+        let rotation = estimate_rotation(reference.line, &a.camera, g.yaw_tolerance_deg);
+        a.reference = Some(reference);
         let fp = self.params.for_frame(a.width, a.height);
         a.maneuver = Some(maneuver(&rotation, g.maneuver_sway_m));
         let translation = self.translation_of(&rotation, &a.lines, &a.camera, &fp);
@@ -495,8 +532,9 @@ impl Pipeline {
 
 /// What the guidance stages found in one frame.
 struct Guidance {
-    candidates: Vec<ClassifiedLine>,
+    candidates: Vec<Candidate>,
     rotation: Option<Rotation>,
+    reference: Option<Candidate>,
     maneuver: Option<Maneuver>,
     vanishing_point: Option<Point>,
     translation: Option<Translation>,
@@ -628,7 +666,7 @@ mod tests {
             a.lines.iter().any(|l| inside(&l.segment)),
             "the plate's rims are lines"
         );
-        assert!(a.candidates.iter().all(|l| !inside(&l.segment)));
+        assert!(a.candidates.iter().all(|l| !inside(&l.line.segment)));
         let r = a.rotation.expect("the module edge is the reference");
         assert!(
             (r.reference.line().image_angle_deg().abs() - 2.7).abs() < 1.0,

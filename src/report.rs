@@ -80,6 +80,9 @@ pub struct RotationJson {
     pub yaw_correction_deg: f64,
     pub direction: Direction,
     pub reference_line: ReferenceLineJson,
+    /// How sure the frame is that the reference line is a top-surface edge.
+    #[serde(default)]
+    pub confidence: f64,
 }
 
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
@@ -145,6 +148,7 @@ impl GuidanceLine {
                             [round(s.end.x, 1), round(s.end.y, 1)],
                         ],
                     },
+                    confidence: a.reference.map_or(0.0, |c| round(c.confidence, 3)),
                 }
             }),
             maneuver: a.maneuver.as_ref().map(|m| ManeuverJson {
@@ -202,6 +206,7 @@ mod tests {
                     class: 0,
                     segment: [[0.0, 10.5], [639.0, 12.0]],
                 },
+                confidence: 0.875,
             }),
             maneuver: Some(ManeuverJson {
                 sway: Direction::Right,

@@ -205,20 +205,14 @@ pub fn analyse_video(
         ..RunOptions::default()
     };
     let mut out = Vec::new();
-    let mut tracker = crate::temporal::ReferenceTracker::new();
+    let mut filter = crate::temporal::VideoFilter::new(pipeline);
     run_frames(&mut source, pipeline, &opts, &StopFlag::new(false), |r| {
         let mut a = r
             .analysis
             .as_ref()
             .map_err(|e| anyhow::anyhow!("{}: frame {}: {e}", path.display(), r.pos.index))?
             .clone();
-        if pipeline
-            .params()
-            .departures
-            .on(crate::params::Departure::TrackReference)
-        {
-            tracker.apply(pipeline, r.pos.pts_ms, &mut a);
-        }
+        filter.apply(pipeline, r.pos.pts_ms, &mut a);
         out.push(crate::report::GuidanceLine::new(
             r.pos.index,
             r.pos.pts_ms,

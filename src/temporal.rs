@@ -1,5 +1,6 @@
-//! Reference-edge tracking across video frames (departure from the thesis,
-//! which judges every frame alone).
+//! Reference-edge tracking and the confidence gate across video frames
+//! (departures from the thesis, which judges every frame alone); the gate
+//! is described at [`ConfidenceGate`].
 //!
 //! The single-frame rule picks the reference among a frame's candidate
 //! edges; in one frame out of many, clutter, a label edge or a half-lit
@@ -11,8 +12,122 @@
 //! vehicle rounding a corner to another side, becomes the new track after
 //! two frames); a frame without structure stays "search".
 
+use crate::params::Departure;
 use crate::pipeline::{FrameAnalysis, Pipeline};
+use crate::stages::confidence::Candidate;
 use std::collections::VecDeque;
+
+/// What a video's frames go through, in order, after the per-frame
+/// analysis: the reference track (departure `track-reference`), then the
+/// confidence gate (departure `reference-confidence`).
+#[derive(Debug)]
+pub struct VideoFilter {
+    tracker: Option<ReferenceTracker>,
+    gate: Option<ConfidenceGate>,
+}
+
+impl VideoFilter {
+    pub fn new(pipeline: &Pipeline) -> Self {
+        let on = |d| pipeline.params().departures.on(d);
+        VideoFilter {
+            tracker: on(Departure::TrackReference).then(ReferenceTracker::new),
+            gate: on(Departure::ReferenceConfidence).then(ConfidenceGate::new),
+        }
+    }
+
+    /// Applies the filters to one frame's analysis (frames in order).
+    pub fn apply(&mut self, pipeline: &Pipeline, pts_ms: f64, a: &mut FrameAnalysis) {
+        if let Some(t) = self.tracker.as_mut() {
+            t.apply(pipeline, pts_ms, a);
+        }
+        if let Some(g) = self.gate.as_mut() {
+            g.apply(pipeline, pts_ms, a);
+        }
+    }
+}
+
+/// On video, a reference must earn trust: a new one (no edge followed
+/// just before) guides at once only when it is sure (confidence at least
+/// [`SURE`]); otherwise it must persist, at about the same heading, for
+/// [`PERSIST_FRAMES`] frames, and the frames before say search. An edge
+/// being followed goes on while its confidence stays above half of
+/// --min-confidence (a weaker frame of the same edge: glare, a passing
+/// fish) and is dropped when its support fades below that.
+#[derive(Debug, Default)]
+pub struct ConfidenceGate {
+    /// (pts_ms, psi_deg) of the last frame guided along the followed edge.
+    followed: Option<(f64, f64)>,
+    /// (pts_ms, psi_deg, frames) of a new reference not yet trusted.
+    pending: Option<(f64, f64, usize)>,
+    /// Frames whose guidance was held back.
+    pub withheld: u64,
+    /// Frames below --min-confidence that went on along the followed edge.
+    pub held_on: u64,
+}
+
+/// A new reference at least this sure guides at once.
+pub const SURE: f64 = 0.8;
+/// A new reference less sure must be seen in this many frames in a row.
+pub const PERSIST_FRAMES: usize = 3;
+/// A followed edge goes on down to this share of --min-confidence.
+pub const FOLLOW_SHARE: f64 = 0.5;
+
+impl ConfidenceGate {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn apply(&mut self, pipeline: &Pipeline, pts_ms: f64, a: &mut FrameAnalysis) {
+        let recent = |t: f64| pts_ms - t <= MEMORY_MS;
+        let camera = a.camera;
+        let psi_of = |c: &Candidate| camera.psi_deg(c.line.line());
+        if let Some((_, psi)) = self.followed.filter(|(t, _)| recent(*t)) {
+            let continues = |p: f64| {
+                let apart = (p - psi).abs();
+                apart <= JUMP_DEG || (apart - 90.0).abs() <= SIDE_SWITCH_DEG
+            };
+            if let Some(r) = a.rotation.as_ref().filter(|r| continues(r.psi_deg)) {
+                self.followed = Some((pts_ms, r.psi_deg));
+                return;
+            }
+            // Not guided by itself: the followed edge, weaker this frame.
+            let weaker = a
+                .reference
+                .iter()
+                .chain(a.candidates.iter())
+                .filter(|c| continues(psi_of(c)))
+                .filter(|c| pipeline.sure_enough(c, FOLLOW_SHARE))
+                .max_by(|x, y| x.confidence.total_cmp(&y.confidence))
+                .copied();
+            if let Some(c) = weaker {
+                if a.rotation.is_none() {
+                    self.held_on += 1;
+                }
+                pipeline.guide_with_reference(a, c);
+                self.followed = Some((pts_ms, psi_of(&c)));
+                return;
+            }
+        }
+        self.followed = None;
+        let (Some(r), Some(c)) = (a.rotation.as_ref(), a.reference) else {
+            self.pending = None;
+            return;
+        };
+        let psi = r.psi_deg;
+        let frames = match self.pending {
+            Some((t, p, n)) if recent(t) && (psi - p).abs() <= MATCH_DEG => n + 1,
+            _ => 1,
+        };
+        if c.confidence >= SURE || frames >= PERSIST_FRAMES {
+            self.pending = None;
+            self.followed = Some((pts_ms, psi));
+        } else {
+            self.pending = Some((pts_ms, psi, frames));
+            pipeline.withhold(a);
+            self.withheld += 1;
+        }
+    }
+}
 
 /// A reference this far (degrees of psi) from the track's prediction is
 /// a jump, not motion.
@@ -69,8 +184,8 @@ impl ReferenceTracker {
                 let best = a
                     .candidates
                     .iter()
-                    .filter(|c| (camera.psi_deg(c.line()) - predicted).abs() <= MATCH_DEG)
-                    .max_by(|x, y| x.segment.length().total_cmp(&y.segment.length()))
+                    .filter(|c| (camera.psi_deg(c.line.line()) - predicted).abs() <= MATCH_DEG)
+                    .max_by(|x, y| x.line.segment.length().total_cmp(&y.line.segment.length()))
                     .copied();
                 if let Some(c) = best {
                     pipeline.guide_with_reference(a, c);
@@ -92,6 +207,7 @@ impl ReferenceTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stages::suggestion::Suggestion;
 
     fn tracker(points: &[(f64, f64)]) -> ReferenceTracker {
         ReferenceTracker {
@@ -175,5 +291,71 @@ mod tests {
             .is_none());
         assert!(tracker(&[(0.0, 10.0)]).predict(100.0).is_none());
         assert!(tracker(&[]).predict(100.0).is_none());
+    }
+
+    /// A frame of `a` whose reference has confidence `c`, guided or held
+    /// back by the single-frame rule as the pipeline would.
+    fn with_confidence(pipeline: &Pipeline, a: &FrameAnalysis, c: f64) -> FrameAnalysis {
+        let mut f = a.clone();
+        let mut r = f.reference.unwrap();
+        r.confidence = c;
+        for other in &mut f.candidates {
+            other.confidence = c;
+        }
+        if pipeline.sure_enough(&r, 1.0) {
+            pipeline.guide_with_reference(&mut f, r);
+            f.reference_from_track = false;
+        } else {
+            f.reference = Some(r);
+            pipeline.withhold(&mut f);
+        }
+        f
+    }
+
+    #[test]
+    fn a_new_unsure_reference_must_persist_a_sure_one_guides_at_once() {
+        let (pipeline, a) = analysed(6.0);
+        let mut gate = ConfidenceGate::new();
+        let mut frames: Vec<FrameAnalysis> = (0..4)
+            .map(|_| with_confidence(&pipeline, &a, 0.6))
+            .collect();
+        for (i, f) in frames.iter_mut().enumerate() {
+            gate.apply(&pipeline, 100.0 * i as f64, f);
+        }
+        let guided: Vec<bool> = frames.iter().map(|f| f.rotation.is_some()).collect();
+        assert_eq!(guided, [false, false, true, true]);
+        assert_eq!(frames[0].suggestion, Suggestion::Search);
+        assert_eq!(gate.withheld, 2);
+
+        let mut gate = ConfidenceGate::new();
+        let mut sure = with_confidence(&pipeline, &a, 0.95);
+        gate.apply(&pipeline, 0.0, &mut sure);
+        assert!(sure.rotation.is_some());
+        assert_eq!(gate.withheld, 0);
+    }
+
+    #[test]
+    fn a_followed_edge_goes_on_while_weaker_and_is_dropped_when_support_fades() {
+        let (pipeline, a) = analysed(6.0);
+        let mut gate = ConfidenceGate::new();
+        let mut first = with_confidence(&pipeline, &a, 0.95);
+        gate.apply(&pipeline, 0.0, &mut first);
+        // Below --min-confidence (0.5) but above half of it: goes on.
+        let mut weaker = with_confidence(&pipeline, &a, 0.3);
+        assert!(weaker.rotation.is_none());
+        gate.apply(&pipeline, 100.0, &mut weaker);
+        assert!(weaker.rotation.is_some());
+        assert_eq!(weaker.suggestion, first.suggestion);
+        assert_eq!(gate.held_on, 1);
+        // Support faded: search, and the edge is no longer followed.
+        let mut faded = with_confidence(&pipeline, &a, 0.1);
+        gate.apply(&pipeline, 200.0, &mut faded);
+        assert!(faded.rotation.is_none());
+        let mut again = with_confidence(&pipeline, &a, 0.3);
+        gate.apply(&pipeline, 300.0, &mut again);
+        assert!(
+            again.rotation.is_none(),
+            "a weak edge does not start a track"
+        );
     }
 }

@@ -12,7 +12,7 @@ use rovvision::annotate;
 use rovvision::error::{exit, usage_error};
 use rovvision::interrupt;
 use rovvision::output::{self, JsonlWriter, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
-use rovvision::params::{Departure, Params};
+use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
 use rovvision::runner::{
@@ -20,7 +20,7 @@ use rovvision::runner::{
 };
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
-use rovvision::temporal::ReferenceTracker;
+use rovvision::temporal::VideoFilter;
 use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
@@ -126,7 +126,7 @@ struct FrameSink<'a> {
     out: &'a OutputDir,
     jsonl: JsonlWriter,
     video: Option<VideoOut>,
-    tracker: Option<ReferenceTracker>,
+    filter: VideoFilter,
     tally: Tally,
     started: Instant,
     /// When the progress line was last drawn; `None`: no progress line.
@@ -158,7 +158,6 @@ impl<'a> FrameSink<'a> {
         } else {
             None
         };
-        let tracking = pipeline.params().departures.on(Departure::TrackReference);
         let progress = !args.quiet && std::io::stderr().is_terminal();
         Ok(FrameSink {
             args,
@@ -166,7 +165,7 @@ impl<'a> FrameSink<'a> {
             out,
             jsonl,
             video,
-            tracker: tracking.then(ReferenceTracker::new),
+            filter: VideoFilter::new(pipeline),
             tally: Tally {
                 suggestions: Suggestion::ALL.iter().map(|s| (s.as_str(), 0)).collect(),
                 analysed: 0,
@@ -184,14 +183,13 @@ impl<'a> FrameSink<'a> {
     fn consume(&mut self, result: &FrameResult) -> Result<()> {
         let pos = result.pos;
         let mut tracked;
-        let analysis = match (&result.analysis, self.tracker.as_mut()) {
-            (Ok(a), Some(tracker)) => {
+        let analysis = match &result.analysis {
+            Ok(a) => {
                 tracked = a.clone();
-                tracker.apply(self.pipeline, pos.pts_ms, &mut tracked);
+                self.filter.apply(self.pipeline, pos.pts_ms, &mut tracked);
                 &tracked
             }
-            (Ok(a), None) => a,
-            (Err(e), _) => {
+            Err(e) => {
                 self.tally.failed += 1;
                 self.tally
                     .first_error

@@ -116,6 +116,11 @@ departures! {
     /// sphere of directions and refined on every vertical edge, not as the
     /// least-squares intersection of classes 4-6.
     RobustVanishingPoint = "robust-vp", numbers "5, 31", test "stages::vanishing::tests::robust_point_ignores_lines_meeting_elsewhere";
+    /// A reference line whose confidence (support along it, a steady step,
+    /// few long level lines disagreeing) is below --min-confidence gives no
+    /// rotation: the frame says search; on video a new reference must
+    /// persist before guidance resumes.
+    ReferenceConfidence = "reference-confidence", numbers "51", test "stages::confidence::tests::seabed_texture_is_not_sure_a_module_edge_is";
 }
 
 /// The set of departures in force.

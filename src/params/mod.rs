@@ -123,6 +123,10 @@ param_group! {
         /// Thesis step-1 sway before each turn, metres (half the vehicle
         /// width).
         maneuver_sway_m: f64 = 0.85, Check::NonNegative, Scaling::Fixed, "m";
+        /// A reference line less sure than this (rotation.confidence) gives
+        /// no rotation: the frame says "search". On video a track already
+        /// followed may go on down to half of it.
+        min_confidence: f64 = 0.5, Check::Closed(0.0, 1.0), Scaling::Fixed, "fraction";
     }
 }
 

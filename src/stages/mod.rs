@@ -4,6 +4,7 @@
 //! (`crate::imaging`, `crate::geometry`); `tests/layering.rs` checks it.
 
 pub mod classify;
+pub mod confidence;
 pub mod edges;
 pub mod hough;
 pub mod interference;
@@ -20,7 +21,7 @@ pub mod vanishing;
 
 /// The stages in the order the pipeline runs them (the module list above
 /// is sorted by rustfmt). A stage may use the stages before it.
-pub const ORDER: [&str; 14] = [
+pub const ORDER: [&str; 15] = [
     "preprocess",
     "overlay",
     "interference",
@@ -32,6 +33,7 @@ pub const ORDER: [&str; 14] = [
     "labels",
     "profile",
     "rotation",
+    "confidence",
     "vanishing",
     "translation",
     "suggestion",

@@ -62,6 +62,15 @@ impl EdgeProfile {
 /// sets, lines along faint seabed grooves 0.4 to 1.0.
 pub const MIN_STEP: f64 = 2.5;
 
+/// The cross-section of a candidate edge: its core band, and the near and
+/// far distances its sides are sampled between (px).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProfileWidths {
+    pub core: f64,
+    pub near: f64,
+    pub far: f64,
+}
+
 /// Samples the grey image along `segment` every pixel: a band within
 /// `core` px of the line and two bands `near..far` px away on either side.
 pub fn edge_profile(

@@ -2,7 +2,7 @@
 
 pub use super::classify::ClassifiedLine;
 use super::labels::LabelBox;
-use super::profile::edge_profile;
+use super::profile::{edge_profile, ProfileWidths};
 use crate::geometry::Camera;
 use crate::stages::refine::Segment;
 use opencv::core::Mat;
@@ -173,19 +173,15 @@ pub fn surface_edges(
             if !l.class.is_horizontal() {
                 return true;
             }
-            let ridge = rules.ridges
-                && edge_profile(
-                    gray,
-                    &l.segment,
-                    PROFILE_CORE_PX * k,
-                    PROFILE_NEAR_PX * k,
-                    PROFILE_FAR_PX * k,
-                )
-                .is_ok_and(|pr| !pr.is_surface_edge());
+            let ridge = rules.ridges && {
+                let w = edge_widths(k);
+                edge_profile(gray, &l.segment, w.core, w.near, w.far)
+            }
+            .is_ok_and(|pr| !pr.is_surface_edge());
             let on_label = rules.label_lines
                 && labels
                     .iter()
-                    .any(|b| within_box(&l.segment, b, LABEL_MARGIN_PX * k));
+                    .any(|b| within_box(&l.segment, b, label_margin(b, k)));
             !ridge && !on_label
         })
         .copied()
@@ -199,20 +195,58 @@ const PROFILE_CORE_PX: f64 = 1.5;
 const PROFILE_NEAR_PX: f64 = 6.0;
 const PROFILE_FAR_PX: f64 = 15.0;
 
+/// The cross-section of a candidate edge in a frame `scale` times the
+/// reference height.
+pub fn edge_widths(scale: f64) -> ProfileWidths {
+    ProfileWidths {
+        core: PROFILE_CORE_PX * scale,
+        near: PROFILE_NEAR_PX * scale,
+        far: PROFILE_FAR_PX * scale,
+    }
+}
+
 /// A line within this many px (at 720 rows) of a label box is the box's:
 /// its rim is drawn a pixel or two outside the ink.
 const LABEL_MARGIN_PX: f64 = 3.0;
 
-/// Both ends of `segment` inside `b` grown by `margin` px.
-pub fn within_box(segment: &Segment, b: &LabelBox, margin: f64) -> bool {
-    let inside = |q: crate::geometry::Point| {
-        q.x >= b.x as f64 - margin
-            && q.x <= (b.x + b.w) as f64 + margin
-            && q.y >= b.y as f64 - margin
-            && q.y <= (b.y + b.h) as f64 + margin
-    };
-    inside(segment.start) && inside(segment.end)
+/// How far outside label box `b` a line may end and still be the plate's
+/// (px, in a frame `k` times the reference height): the rim is drawn a
+/// pixel or two outside the ink, and a box found from the plate's own
+/// boundary can fall a few percent short of its blurred rim.
+pub fn label_margin(b: &LabelBox, k: f64) -> f64 {
+    LABEL_MARGIN_PX * k + LABEL_RIM_SHARE * b.w.min(b.h) as f64
 }
+
+/// The share of a label box's short side its rim may lie outside it.
+const LABEL_RIM_SHARE: f64 = 0.05;
+
+/// Whether most of `segment` (at least [`LABEL_LINE_SHARE`] of its length)
+/// lies inside `b` grown by `margin` px: a plate's rim or text. A plate
+/// partly hidden or boxed a little short still holds most of its rim.
+pub fn within_box(segment: &Segment, b: &LabelBox, margin: f64) -> bool {
+    let (x0, y0) = (b.x as f64 - margin, b.y as f64 - margin);
+    let (x1, y1) = ((b.x + b.w) as f64 + margin, (b.y + b.h) as f64 + margin);
+    let (p, q) = (segment.start, segment.end);
+    let (dx, dy) = (q.x - p.x, q.y - p.y);
+    // Liang-Barsky: the parameter range [t0, t1] of the segment inside.
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (d, lo, hi, v) in [(dx, x0, x1, p.x), (dy, y0, y1, p.y)] {
+        if d.abs() < 1e-12 {
+            if v < lo || v > hi {
+                return false;
+            }
+            continue;
+        }
+        let (a, c) = ((lo - v) / d, (hi - v) / d);
+        t0 = t0.max(a.min(c));
+        t1 = t1.min(a.max(c));
+    }
+    t1 - t0 >= LABEL_LINE_SHARE
+}
+
+/// The share of a line's length inside a label box that makes it the
+/// plate's.
+pub const LABEL_LINE_SHARE: f64 = 0.7;
 
 #[cfg(test)]
 mod tests {
@@ -311,6 +345,34 @@ mod tests {
         assert!(r.psi_deg.abs() < 1e-9);
         assert_eq!(r.direction, Direction::Hold);
         assert_eq!(maneuver(&r, 0.85).sway, Direction::Hold);
+    }
+
+    #[test]
+    fn a_line_mostly_inside_a_label_box_is_the_plates() {
+        let b = LabelBox {
+            x: 100,
+            y: 100,
+            w: 200,
+            h: 60,
+            ink: 0.2,
+        };
+        let seg = |a: Point, c: Point| Segment {
+            line: Line::through(a, c),
+            start: a,
+            end: c,
+            support: 10,
+        };
+        // The rim, running a little past the box at one end.
+        let rim = seg(Point::new(80.0, 158.0), Point::new(300.0, 158.0));
+        assert!(within_box(&rim, &b, 2.0));
+        // A long edge crossing the box: mostly outside.
+        let edge = seg(Point::new(0.0, 130.0), Point::new(640.0, 130.0));
+        assert!(!within_box(&edge, &b, 2.0));
+        // Level, beside the box.
+        let beside = seg(Point::new(100.0, 200.0), Point::new(300.0, 200.0));
+        assert!(!within_box(&beside, &b, 2.0));
+        let vertical = seg(Point::new(150.0, 90.0), Point::new(150.0, 150.0));
+        assert!(within_box(&vertical, &b, 2.0));
     }
 
     #[test]

@@ -23,10 +23,13 @@ pub enum Scenario {
     OpenWater,
     /// Over bare seabed under the lamp, no module in view ([`seabed`]).
     Seabed,
+    /// Hovering low over the module's top plate, looking at its plates
+    /// and valves with no top edge in view: nothing to square up to.
+    TopCloseup,
 }
 
 impl Scenario {
-    pub const ALL: [Scenario; 7] = [
+    pub const ALL: [Scenario; 8] = [
         Scenario::RotationSweep,
         Scenario::LateralSweep,
         Scenario::CornerOrbit,
@@ -34,6 +37,7 @@ impl Scenario {
         Scenario::LabelCloseup,
         Scenario::OpenWater,
         Scenario::Seabed,
+        Scenario::TopCloseup,
     ];
 
     pub fn name(self) -> &'static str {
@@ -45,6 +49,7 @@ impl Scenario {
             Scenario::LabelCloseup => "label_closeup",
             Scenario::OpenWater => "open_water",
             Scenario::Seabed => "seabed",
+            Scenario::TopCloseup => "top_closeup",
         }
     }
 
@@ -308,9 +313,29 @@ pub fn random_environment(rng: &mut Rng, scenario: Scenario) -> Environment {
         blur_sigma: rng.range(0.0, 1.1),
         overlay,
         debris,
+        ground: None,
         seed: rng.next_u64(),
     }
+    .with_ground(scenario)
 }
+
+impl Environment {
+    /// Half the module scenes stand on a textured seabed (sand grain,
+    /// ripples, stones) drawn from the seabed family, from a stream of its
+    /// own (the environment's seed) so the other draws stay as they were.
+    fn with_ground(mut self, scenario: Scenario) -> Self {
+        if scenario != Scenario::OpenWater && scenario != Scenario::Seabed {
+            let mut g = Rng::new(self.seed ^ 0x5EAB_ED00);
+            if g.unit() < TEXTURED_GROUND_SHARE {
+                self.ground = Some(Box::new(seabed::random_seabed(&mut g)));
+            }
+        }
+        self
+    }
+}
+
+/// The share of module scenes on a textured seabed.
+pub const TEXTURED_GROUND_SHARE: f64 = 0.5;
 
 /// Camera pose from a module-frame position (a, b) and heading, deg.
 pub fn pose_from(ca: f64, cb: f64, psi_deg: f64, camera_height_m: f64) -> Pose {
@@ -384,6 +409,7 @@ fn trajectory(
         Scenario::LabelCloseup => return label_closeup(&start, rng),
         Scenario::OpenWater => start.sweep(|t| (40.0 * (t - 0.5), 0.0)),
         Scenario::Seabed => unreachable!("seabed paths are seabed::random_path"),
+        Scenario::TopCloseup => top_closeup(&start, rng),
     };
     (poses, vec![1.0; n])
 }
@@ -465,6 +491,54 @@ fn label_closeup(start: &PathStart, rng: &mut Rng) -> (Vec<Pose>, Vec<f64>) {
     (vec![pose; start.n], exposures)
 }
 
+/// Hovering over the top plate just behind its front edge, 1.2 to 1.8 m
+/// above it, drifting slowly in heading and position.
+fn top_closeup(start: &PathStart, rng: &mut Rng) -> Vec<Pose> {
+    let height = rng.range(1.2, 1.8);
+    let (mut psi, mut ca, mut cb) = (
+        rng.range(-30.0, 30.0),
+        rng.range(-0.4, 0.4),
+        rng.range(0.3, 0.8),
+    );
+    (0..start.n)
+        .map(|_| {
+            psi = (psi + 1.0 * rng.normal()).clamp(-35.0, 35.0);
+            ca = (ca + 0.02 * rng.normal()).clamp(-0.6, 0.6);
+            cb = (cb + 0.02 * rng.normal()).clamp(0.2, 1.0);
+            pose_from(ca, cb, psi, height)
+        })
+        .collect()
+}
+
+/// Grows `module`'s top plate so that no edge of it is in view from any
+/// of `poses`: the far edge lies beyond the top row's reach and the side
+/// edges beyond the frame's half width there (plus a margin, m). The
+/// plates and valves stay where they were drawn, near the front.
+fn beyond_view(module: &mut Module, camera: &Camera, poses: &[Pose]) {
+    const MARGIN_M: f64 = 1.0;
+    // The top row's depression below the horizon; a horizon in view is
+    // capped at a far reach that haze hides.
+    let top_row = camera.tilt_rad - (camera.cy / camera.f).atan();
+    for pose in poses {
+        let reach = (pose.camera_height_m / top_row.max(0.1).tan()).min(15.0);
+        let slant = reach.hypot(pose.camera_height_m);
+        let half_width = slant * (camera.cx / camera.f);
+        // Camera over (ca, cb) of the module frame, looking along psi:
+        // the footprint's far corners bound what the plate must cover.
+        let psi = pose.psi_deg.to_radians();
+        let cam = [
+            -(pose.lateral_m * psi.cos() + pose.standoff_m * -psi.sin()),
+            -(pose.lateral_m * psi.sin() + pose.standoff_m * psi.cos()),
+        ];
+        for side in [-1.0, 1.0] {
+            let a = cam[0] + reach * psi.sin() + side * half_width * psi.cos();
+            let b = cam[1] + reach * psi.cos() - side * half_width * psi.sin();
+            module.size[0] = module.size[0].max(2.0 * (a.abs() + MARGIN_M));
+            module.size[1] = module.size[1].max(b + MARGIN_M);
+        }
+    }
+}
+
 pub fn make_clip(scenario: Scenario, spec: ClipSpec, seed: u64) -> Result<Clip> {
     let mut rng = Rng::new(
         seed.wrapping_mul(31)
@@ -473,17 +547,23 @@ pub fn make_clip(scenario: Scenario, spec: ClipSpec, seed: u64) -> Result<Clip> 
     if scenario == Scenario::Seabed {
         return seabed_clip(spec, &mut rng);
     }
-    let module = if scenario == Scenario::OpenWater {
+    let mut module = if scenario == Scenario::OpenWater {
         None
     } else {
         Some(random_module(&mut rng)?)
     };
     let env = random_environment(&mut rng, scenario);
     let (poses, exposures) = trajectory(scenario, spec.frames, module.as_ref(), &mut rng);
+    let camera = Camera::from_hfov(spec.width, spec.height, spec.hfov_deg, spec.tilt_deg);
+    if scenario == Scenario::TopCloseup {
+        if let Some(m) = module.as_mut() {
+            beyond_view(m, &camera, &poses);
+        }
+    }
     Ok(Clip {
         scenario,
         spec,
-        camera: Camera::from_hfov(spec.width, spec.height, spec.hfov_deg, spec.tilt_deg),
+        camera,
         module,
         env,
         poses,

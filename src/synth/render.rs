@@ -156,6 +156,9 @@ pub struct Environment {
     pub overlay: Option<[String; 2]>,
     /// Straight debris on the seabed (pipes, cables): lines that are not the module.
     pub debris: Vec<(f64, f64, f64, f64, f64)>,
+    /// A textured seabed (sand grain, ripples, stones; [`super::seabed`])
+    /// under the module, or None for the plain mottled one.
+    pub ground: Option<Box<super::seabed::Seabed>>,
     pub seed: u64,
 }
 
@@ -404,15 +407,20 @@ fn module_albedo(m: &Module, p: [f64; 3], normal: [f64; 3]) -> Rgb {
     )
 }
 
-fn seabed_albedo(env: &Environment, p: [f64; 3]) -> Rgb {
-    for &(a0, b0, a1, b1, width) in &env.debris {
+/// Whether seabed point `p` lies on one of the environment's debris.
+fn on_debris(env: &Environment, p: [f64; 3]) -> bool {
+    env.debris.iter().any(|&(a0, b0, a1, b1, width)| {
         let (dx, dy) = (a1 - a0, b1 - b0);
         let len2 = dx * dx + dy * dy;
         let t = (((p[0] - a0) * dx + (p[1] - b0) * dy) / len2).clamp(0.0, 1.0);
         let dist = ((p[0] - a0 - t * dx).powi(2) + (p[1] - b0 - t * dy).powi(2)).sqrt();
-        if dist < width {
-            return [0.2, 0.22, 0.24];
-        }
+        dist < width
+    })
+}
+
+fn seabed_albedo(env: &Environment, p: [f64; 3]) -> Rgb {
+    if on_debris(env, p) {
+        return [0.2, 0.22, 0.24];
     }
     let n = fbm(p[0] * 0.8, p[1] * 0.8, env.seed ^ 21);
     let fine = value_noise(p[0] * 9.0, p[1] * 9.0, env.seed ^ 23);
@@ -523,7 +531,16 @@ impl Scene<'_> {
         let dm = self.fr.dir_to_module(dv);
         let (t, albedo, normal) = match intersect(self.fr.cam, dm, module, self.seabed_c) {
             Hit::Module { t, normal, p } => (t, module_albedo(module.unwrap(), p, normal), normal),
-            Hit::Seabed { t, p } => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
+            Hit::Seabed { t, p } => match &env.ground {
+                Some(g) if !on_debris(env, p) => {
+                    // A pixel's footprint on the ground at range t, m.
+                    let fp = t / self.camera.f;
+                    let (rel, normal, shade) = g.ground_at([p[0], p[1]], dm, fp, env.seed ^ 61);
+                    let albedo = std::array::from_fn(|c| env.seabed_colour[c] * rel[c] * shade);
+                    (t, albedo, normal)
+                }
+                _ => (t, seabed_albedo(env, p), [0.0, 0.0, 1.0]),
+            },
             Hit::Water => (f64::INFINITY, [0.0; 3], [0.0; 3]),
         };
         let col = if t.is_finite() {

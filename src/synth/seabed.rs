@@ -426,6 +426,16 @@ impl Seabed {
         }
     }
 
+    /// The ground's look at world point `p` for another scene's seabed
+    /// (the module scenes): the albedo relative to the mean sand (so the
+    /// scene keeps its own seabed colour), the surface normal and the
+    /// shade of stones' shadows.
+    pub fn ground_at(&self, p: [f64; 2], d: [f64; 3], fp: f64, seed: u64) -> (Rgb, [f64; 3], f64) {
+        let s = self.surface(p, d, fp, seed);
+        let relative = std::array::from_fn(|c| s.albedo[c] / self.sand[c].max(1e-6));
+        (relative, s.normal, s.shade)
+    }
+
     /// The stone of `layer` nearest to `p` among the 3x3 cells around it,
     /// if `p` is on it or in its shadow or contact shade.
     fn stone_at(

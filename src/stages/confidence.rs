@@ -1,0 +1,341 @@
+//! How sure a frame is that its reference line is a real top-surface edge
+//! (docs/format.md section 4, `rotation.confidence`).
+//!
+//! The thesis takes the most level structure line as the reference in
+//! every frame; over a lit seabed (ripple crests, stones, sand grain) or
+//! close over the top plate (plate rims, valve shadows) that line is
+//! texture, and the pilot is told to turn by a line that is not there. A
+//! module's top edge differs in kind: it is long, its edge pixels run all
+//! along it, it is the border of two surfaces along its whole length (the
+//! same side brighter everywhere), and few other long level lines in the
+//! frame disagree with it about the heading. The confidence combines
+//! these measurements; below a threshold the frame says `search`.
+
+use super::profile::{edge_profile, ProfileWidths, MIN_STEP};
+use super::rotation::ClassifiedLine;
+use crate::geometry::{Camera, Point};
+use crate::stages::refine::Segment;
+use anyhow::Result;
+use opencv::core::Mat;
+use serde::Serialize;
+
+/// What one frame shows in support of its reference line.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ReferenceEvidence {
+    /// The edge's visible length over the frame width.
+    pub length: f64,
+    /// Supporting edge pixels per pixel of length, at most 1.
+    pub coverage: f64,
+    /// Of [`PIECES`] pieces along the edge, the fraction whose two sides
+    /// differ by at least [`MIN_STEP`] grey levels with the same side
+    /// brighter as along the whole edge.
+    pub steady_step: f64,
+    /// Long level lines (surface edges at least half the reference's
+    /// length) that disagree with the reference about the heading.
+    pub rivals: usize,
+    /// Near-vertical lines with an end near an end of the reference: the
+    /// module's corners.
+    pub corners: usize,
+}
+
+/// What a candidate's confidence is measured against: the frame.
+pub struct EvidenceContext<'a> {
+    /// The frame's surface edges (the reference's rivals and corners).
+    pub lines: &'a [ClassifiedLine],
+    pub gray: &'a Mat,
+    pub camera: &'a Camera,
+    pub widths: ProfileWidths,
+    /// Lines whose psi is within this of the reference's agree with it, deg.
+    pub family_tol_deg: f64,
+}
+
+/// A line whose heading is within this of a right angle to the
+/// reference's is the module's other side, seen round a corner: it agrees.
+pub const OTHER_SIDE_DEG: f64 = 20.0;
+
+/// The pieces the edge is cut into to see whether its step holds along it.
+pub const PIECES: usize = 8;
+
+/// At most this many candidate reference edges, the longest, are measured
+/// per frame: the cost stays bounded in clutter.
+pub const MAX_CANDIDATES: usize = 12;
+
+/// A vertical line ending within this fraction of the frame width of a
+/// reference end is at the module's corner.
+pub const CORNER_REACH: f64 = 0.03;
+
+/// Measures the longest [`MAX_CANDIDATES`] of `candidates` and the frame's
+/// chosen `reference` (one of them, or measured on its own).
+pub fn measure_candidates(
+    candidates: &[&ClassifiedLine],
+    reference: Option<ClassifiedLine>,
+    ctx: &EvidenceContext,
+) -> Result<(Vec<Candidate>, Option<Candidate>)> {
+    let mut longest = candidates.to_vec();
+    longest.sort_by(|a, b| b.segment.length().total_cmp(&a.segment.length()));
+    longest.truncate(MAX_CANDIDATES);
+    let measured = longest
+        .into_iter()
+        .map(|l| measure(l, ctx))
+        .collect::<Result<Vec<_>>>()?;
+    let reference = match reference {
+        Some(r) => match measured.iter().find(|c| c.line == r) {
+            Some(c) => Some(*c),
+            None => Some(measure(&r, ctx)?),
+        },
+        None => None,
+    };
+    Ok((measured, reference))
+}
+
+/// One line as a candidate: its evidence and confidence.
+pub fn measure(line: &ClassifiedLine, ctx: &EvidenceContext) -> Result<Candidate> {
+    Ok(Candidate::new(*line, reference_evidence(line, ctx)?))
+}
+
+pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<ReferenceEvidence> {
+    let s = &r.segment;
+    let length = s.length();
+    let w = ctx.widths;
+    let whole = edge_profile(ctx.gray, s, w.core, w.near, w.far)?;
+    let sign = (whole.above - whole.below).signum();
+    let mut steady = 0;
+    for i in 0..PIECES {
+        let piece = sub_segment(s, i as f64 / PIECES as f64, (i + 1) as f64 / PIECES as f64);
+        let p = edge_profile(ctx.gray, &piece, w.core, w.near, w.far)?;
+        let signed = (p.above - p.below) * sign;
+        if p.samples > 0 && signed >= MIN_STEP {
+            steady += 1;
+        }
+    }
+    let psi = ctx.camera.psi_deg(r.line());
+    let rivals = ctx
+        .lines
+        .iter()
+        .filter(|l| l.class.is_horizontal() && l.segment.support > 0)
+        .filter(|l| l.segment.length() >= 0.5 * length)
+        .filter(|l| {
+            let apart = (ctx.camera.psi_deg(l.line()) - psi).abs();
+            apart > ctx.family_tol_deg && (apart - 90.0).abs() > OTHER_SIDE_DEG
+        })
+        .count();
+    let reach = CORNER_REACH * ctx.camera.width;
+    let ends = [s.start, s.end];
+    let near_end = |p: Point| ends.iter().any(|e| (e.x - p.x).hypot(e.y - p.y) <= reach);
+    let corners = ctx
+        .lines
+        .iter()
+        .filter(|l| l.class.is_vertical() && l.segment.support > 0)
+        .filter(|l| near_end(l.segment.start) || near_end(l.segment.end))
+        .count();
+    Ok(ReferenceEvidence {
+        length: length / ctx.camera.width,
+        coverage: if length > 0.0 {
+            (s.support as f64 / length).min(1.0)
+        } else {
+            0.0
+        },
+        steady_step: steady as f64 / PIECES as f64,
+        rivals,
+        corners,
+    })
+}
+
+/// The part of `s` between fractions `t0` and `t1` of its length.
+fn sub_segment(s: &Segment, t0: f64, t1: f64) -> Segment {
+    let at = |t: f64| {
+        Point::new(
+            s.start.x + (s.end.x - s.start.x) * t,
+            s.start.y + (s.end.y - s.start.y) * t,
+        )
+    };
+    Segment {
+        line: s.line,
+        start: at(t0),
+        end: at(t1),
+        support: 0,
+    }
+}
+
+/// A candidate reference edge, what supports it and how sure that is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub line: ClassifiedLine,
+    pub evidence: ReferenceEvidence,
+    /// [`confidence`] of `evidence`.
+    pub confidence: f64,
+}
+
+impl Candidate {
+    pub fn new(line: ClassifiedLine, evidence: ReferenceEvidence) -> Self {
+        Candidate {
+            line,
+            evidence,
+            confidence: confidence(&evidence),
+        }
+    }
+}
+
+/// How sure the evidence makes the frame that the line is a top-surface
+/// edge, in [0, 1]: the product of three factors, each 1 when that
+/// evidence is as a module's edge shows it and falling to 0 as it looks
+/// like texture. A product, because each alone is necessary: a long run
+/// with no steady step is a shading gradient, a steady step among many
+/// long level lines of other headings is one of a seabed's ripples.
+pub fn confidence(e: &ReferenceEvidence) -> f64 {
+    let run = ramp(e.length * e.coverage, RUN_WEAK, RUN_SURE);
+    let step = ramp(e.steady_step, STEADY_WEAK, STEADY_SURE);
+    let agreement = 1.0 / (1.0 + (e.rivals as f64 / RIVALS_HALF).powi(2));
+    run * step * agreement
+}
+
+/// 0 at or below `weak`, 1 at or above `sure`, linear between.
+fn ramp(x: f64, weak: f64, sure: f64) -> f64 {
+    ((x - weak) / (sure - weak)).clamp(0.0, 1.0)
+}
+
+/// The supported run (length times coverage, in frame widths) of an edge
+/// too short to tell from texture, and of one long enough to be sure.
+const RUN_WEAK: f64 = 0.1;
+const RUN_SURE: f64 = 0.35;
+/// The share of steady pieces of a line with no consistent step, and of
+/// a surface's border (one piece may be lost to a plate or a shadow).
+const STEADY_WEAK: f64 = 0.5;
+const STEADY_SURE: f64 = 0.85;
+/// This many disagreeing long level lines halve the confidence.
+const RIVALS_HALF: f64 = 3.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Line;
+    use crate::stages::classify::classify;
+    use opencv::core::{self, Point as CvPoint, Scalar};
+    use opencv::imgproc;
+    use opencv::prelude::*;
+
+    const W: i32 = 640;
+    const H: i32 = 360;
+
+    fn classified(a: Point, b: Point, support: usize) -> ClassifiedLine {
+        let line = Line::through(a, b);
+        ClassifiedLine {
+            segment: Segment {
+                line,
+                start: a,
+                end: b,
+                support,
+            },
+            class: classify(&line).unwrap(),
+            votes: support as f64,
+        }
+    }
+
+    fn evidence(
+        gray: &Mat,
+        reference: &ClassifiedLine,
+        lines: &[ClassifiedLine],
+    ) -> ReferenceEvidence {
+        let camera = Camera::from_hfov(W as u32, H as u32, 60.0, 45.0);
+        let ctx = EvidenceContext {
+            lines,
+            gray,
+            camera: &camera,
+            widths: ProfileWidths {
+                core: 1.0,
+                near: 4.0,
+                far: 10.0,
+            },
+            family_tol_deg: 3.0,
+        };
+        reference_evidence(reference, &ctx).unwrap()
+    }
+
+    /// A module's top edge: a bright top surface above a darker face, the
+    /// edge supported all along; beside it the face's corner line. A
+    /// seabed's crest: the same length on ripples whose bright and dark
+    /// bands alternate along it, among long level crests of other headings.
+    #[test]
+    fn seabed_texture_is_not_sure_a_module_edge_is() {
+        let mut module =
+            Mat::new_rows_cols_with_default(H, W, core::CV_8UC1, Scalar::all(40.0)).unwrap();
+        let top: core::Vector<CvPoint> = [
+            CvPoint::new(60, 60),
+            CvPoint::new(580, 60),
+            CvPoint::new(580, 200),
+            CvPoint::new(60, 200),
+        ]
+        .into_iter()
+        .collect();
+        imgproc::fill_convex_poly_def(&mut module, &top, Scalar::all(150.0)).unwrap();
+        let edge = classified(Point::new(60.0, 200.0), Point::new(580.0, 200.0), 520);
+        let corner = classified(Point::new(62.0, 200.0), Point::new(75.0, 350.0), 150);
+        let e = evidence(&module, &edge, &[edge, corner]);
+        assert_eq!(e.steady_step, 1.0, "{e:?}");
+        assert_eq!((e.rivals, e.corners), (0, 1), "{e:?}");
+        let sure = confidence(&e);
+        assert!(sure >= 0.8, "{sure} {e:?}");
+
+        // Ripples: the step changes sign every 60 px along the line.
+        let mut sand =
+            Mat::new_rows_cols_with_default(H, W, core::CV_8UC1, Scalar::all(90.0)).unwrap();
+        for x in 0..W {
+            for y in 0..H {
+                let up = (x / 60) % 2 == 0;
+                let v = if (y < 200) == up { 120 } else { 70 };
+                *sand.at_2d_mut::<u8>(y, x).unwrap() = v;
+            }
+        }
+        let crest = classified(Point::new(60.0, 200.0), Point::new(580.0, 200.0), 300);
+        let rivals: Vec<ClassifiedLine> = (0..6)
+            .map(|i| {
+                let y = 40.0 + 50.0 * i as f64;
+                classified(
+                    Point::new(20.0, y),
+                    Point::new(620.0, y + 60.0 + 20.0 * i as f64),
+                    400,
+                )
+            })
+            .collect();
+        let mut lines = rivals.clone();
+        lines.push(crest);
+        let e = evidence(&sand, &crest, &lines);
+        assert!(e.steady_step < 0.7, "{e:?}");
+        assert!(e.rivals >= 4, "{e:?}");
+        let unsure = confidence(&e);
+        assert!(unsure < 0.1, "{unsure} {e:?}");
+        // Each kind of evidence alone lowers it: the module edge among
+        // rivals, or supported along a fifth of its length only.
+        let mut crowded = vec![edge];
+        crowded.extend(rivals);
+        assert!(confidence(&evidence(&module, &edge, &crowded)) < 0.5);
+        let sparse = classified(Point::new(60.0, 200.0), Point::new(580.0, 200.0), 100);
+        assert!(confidence(&evidence(&module, &sparse, &[sparse])) < 0.5);
+    }
+
+    #[test]
+    fn confidence_stays_in_the_unit_interval() {
+        let cases = [
+            ReferenceEvidence::default(),
+            ReferenceEvidence {
+                length: 5.0,
+                coverage: 1.0,
+                steady_step: 1.0,
+                rivals: 0,
+                corners: 9,
+            },
+            ReferenceEvidence {
+                length: 0.5,
+                coverage: 0.9,
+                steady_step: 0.75,
+                rivals: 100,
+                corners: 0,
+            },
+        ];
+        for e in cases {
+            let c = confidence(&e);
+            assert!((0.0..=1.0).contains(&c), "{c} {e:?}");
+        }
+        assert_eq!(confidence(&ReferenceEvidence::default()), 0.0);
+    }
+}
