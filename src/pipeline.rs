@@ -448,6 +448,7 @@ impl Pipeline {
             &EvidenceContext {
                 lines: &surface,
                 gray: &pre.gray,
+                saturation: &pre.s,
                 camera,
                 widths: edge_widths(fp.scale),
                 family_tol_deg: REFERENCE_FAMILY_DEG,

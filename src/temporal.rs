@@ -52,7 +52,9 @@ impl VideoFilter {
 /// [`PERSIST_FRAMES`] frames, and the frames before say search. An edge
 /// being followed goes on while its confidence stays above half of
 /// --min-confidence (a weaker frame of the same edge: glare, a passing
-/// fish) and is dropped when its support fades below that.
+/// fish) and is dropped when its support fades below that or another
+/// edge takes its place; frames with no candidate at all say search but
+/// do not end it before [`MEMORY_MS`].
 #[derive(Debug, Default)]
 pub struct ConfidenceGate {
     /// (pts_ms, psi_deg) of the last frame guided along the followed edge.
@@ -69,6 +71,9 @@ pub struct ConfidenceGate {
 pub const SURE: f64 = 0.8;
 /// A new reference less sure must be seen in this many frames in a row.
 pub const PERSIST_FRAMES: usize = 3;
+/// The fastest turn an ROV makes, deg/s: how far a followed edge's
+/// heading may have moved since it was last seen.
+pub const TURN_RATE_DEG_S: f64 = 30.0;
 /// A followed edge goes on down to this share of --min-confidence.
 pub const FOLLOW_SHARE: f64 = 0.5;
 
@@ -81,10 +86,12 @@ impl ConfidenceGate {
         let recent = |t: f64| pts_ms - t <= MEMORY_MS;
         let camera = a.camera;
         let psi_of = |c: &Candidate| camera.psi_deg(c.line.line());
-        if let Some((_, psi)) = self.followed.filter(|(t, _)| recent(*t)) {
+        if let Some((t, psi)) = self.followed.filter(|(t, _)| recent(*t)) {
+            // The heading may have moved on over frames without guidance.
+            let reach = JUMP_DEG + TURN_RATE_DEG_S * (pts_ms - t).max(0.0) / 1000.0;
             let continues = |p: f64| {
                 let apart = (p - psi).abs();
-                apart <= JUMP_DEG || (apart - 90.0).abs() <= SIDE_SWITCH_DEG
+                apart <= reach || (apart - 90.0).abs() <= SIDE_SWITCH_DEG
             };
             if let Some(r) = a.rotation.as_ref().filter(|r| continues(r.psi_deg)) {
                 self.followed = Some((pts_ms, r.psi_deg));
@@ -105,6 +112,12 @@ impl ConfidenceGate {
                 }
                 pipeline.guide_with_reference(a, c);
                 self.followed = Some((pts_ms, psi_of(&c)));
+                return;
+            }
+            // A frame with no candidate at all (a wave of snow, a blur)
+            // says nothing against the edge: it stays followed until its
+            // memory runs out.
+            if a.reference.is_none() && a.candidates.is_empty() {
                 return;
             }
         }

@@ -26,9 +26,10 @@ pub struct ReferenceEvidence {
     pub length: f64,
     /// Supporting edge pixels per pixel of length, at most 1.
     pub coverage: f64,
-    /// Of [`PIECES`] pieces along the edge, the fraction whose two sides
-    /// differ by at least [`MIN_STEP`] grey levels with the same side
-    /// brighter as along the whole edge.
+    /// Of the [`PIECES`] pieces along the edge where the sensor shows its
+    /// sides (not both clipped), the fraction whose two sides differ by at
+    /// least [`MIN_STEP`] levels, in grey or in saturation, the same way as
+    /// along the whole edge.
     pub steady_step: f64,
     /// Long level lines (surface edges at least half the reference's
     /// length) that disagree with the reference about the heading.
@@ -43,6 +44,8 @@ pub struct EvidenceContext<'a> {
     /// The frame's surface edges (the reference's rivals and corners).
     pub lines: &'a [ClassifiedLine],
     pub gray: &'a Mat,
+    /// The HSV saturation, a second view of the step.
+    pub saturation: &'a Mat,
     pub camera: &'a Camera,
     pub widths: ProfileWidths,
     /// Lines whose psi is within this of the reference's agree with it, deg.
@@ -52,6 +55,10 @@ pub struct EvidenceContext<'a> {
 /// A line whose heading is within this of a right angle to the
 /// reference's is the module's other side, seen round a corner: it agrees.
 pub const OTHER_SIDE_DEG: f64 = 20.0;
+
+/// Mean grey levels outside this range are clipped by the sensor.
+const CLIP_LOW: f64 = 4.0;
+const CLIP_HIGH: f64 = 251.0;
 
 /// The pieces the edge is cut into to see whether its step holds along it.
 pub const PIECES: usize = 8;
@@ -97,16 +104,31 @@ pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<R
     let s = &r.segment;
     let length = s.length();
     let w = ctx.widths;
-    let whole = edge_profile(ctx.gray, s, w.core, w.near, w.far)?;
-    let sign = (whole.above - whole.below).signum();
-    let mut steady = 0;
+    // The step is looked for in grey and in saturation: a yellow beam
+    // against a face in the lamp's hot-spot can match it in grey.
+    let views = [ctx.gray, ctx.saturation];
+    let mut signs = [0.0; 2];
+    for (sign, img) in signs.iter_mut().zip(views) {
+        let whole = edge_profile(img, s, w.core, w.near, w.far)?;
+        *sign = (whole.above - whole.below).signum();
+    }
+    let (mut steady, mut observed) = (0, 0);
     for i in 0..PIECES {
         let piece = sub_segment(s, i as f64 / PIECES as f64, (i + 1) as f64 / PIECES as f64);
-        let p = edge_profile(ctx.gray, &piece, w.core, w.near, w.far)?;
-        let signed = (p.above - p.below) * sign;
-        if p.samples > 0 && signed >= MIN_STEP {
-            steady += 1;
+        let (mut seen, mut agrees) = (false, false);
+        for (sign, img) in signs.iter().zip(views) {
+            let p = edge_profile(img, &piece, w.core, w.near, w.far)?;
+            // Both sides clipped (blown out or black): the sensor shows no
+            // step there, which is no evidence either way.
+            let clipped = |v: f64| !(CLIP_LOW..=CLIP_HIGH).contains(&v);
+            if p.samples == 0 || (clipped(p.above) && clipped(p.below)) {
+                continue;
+            }
+            seen = true;
+            agrees |= (p.above - p.below) * sign >= MIN_STEP;
         }
+        observed += seen as usize;
+        steady += agrees as usize;
     }
     let psi = ctx.camera.psi_deg(r.line());
     let rivals = ctx
@@ -135,7 +157,11 @@ pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<R
         } else {
             0.0
         },
-        steady_step: steady as f64 / PIECES as f64,
+        steady_step: if observed > 0 {
+            steady as f64 / observed as f64
+        } else {
+            0.0
+        },
         rivals,
         corners,
     })
@@ -196,8 +222,8 @@ fn ramp(x: f64, weak: f64, sure: f64) -> f64 {
 
 /// The supported run (length times coverage, in frame widths) of an edge
 /// too short to tell from texture, and of one long enough to be sure.
-const RUN_WEAK: f64 = 0.1;
-const RUN_SURE: f64 = 0.35;
+const RUN_WEAK: f64 = 0.05;
+const RUN_SURE: f64 = 0.25;
 /// The share of steady pieces of a line with no consistent step, and of
 /// a surface's border (one piece may be lost to a plate or a shadow).
 const STEADY_WEAK: f64 = 0.5;
@@ -240,6 +266,7 @@ mod tests {
         let ctx = EvidenceContext {
             lines,
             gray,
+            saturation: gray,
             camera: &camera,
             widths: ProfileWidths {
                 core: 1.0,
@@ -305,11 +332,11 @@ mod tests {
         let unsure = confidence(&e);
         assert!(unsure < 0.1, "{unsure} {e:?}");
         // Each kind of evidence alone lowers it: the module edge among
-        // rivals, or supported along a fifth of its length only.
+        // rivals, or supported along a tenth of its length only.
         let mut crowded = vec![edge];
         crowded.extend(rivals);
         assert!(confidence(&evidence(&module, &edge, &crowded)) < 0.5);
-        let sparse = classified(Point::new(60.0, 200.0), Point::new(580.0, 200.0), 100);
+        let sparse = classified(Point::new(60.0, 200.0), Point::new(580.0, 200.0), 52);
         assert!(confidence(&evidence(&module, &sparse, &[sparse])) < 0.5);
     }
 

@@ -9,8 +9,9 @@ use crate::geometry::Camera;
 use anyhow::Result;
 use noise::Rng;
 use opencv::core::Mat;
-use render::{Clutter, Environment, Face, LabelPlate, Module, Pose, Truth};
+use render::{Clutter, Environment, Face, LabelPlate, Module, Pose, TopBar, Truth};
 use serde::Serialize;
+use std::f64::consts::FRAC_PI_2;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -117,7 +118,7 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
     let labels = random_labels(rng, [w, d], beam_width, &mut taken)?;
     let valves = random_valves(rng, [w, d], &mut taken);
     let clutter = random_clutter(rng, [w, d, h]);
-    Ok(Module {
+    let mut module = Module {
         size: [w, d, h],
         beam_width,
         beam_colour,
@@ -132,7 +133,46 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
             0.0
         },
         seed: rng.next_u64(),
-    })
+        top_bars: Vec::new(),
+    };
+    module.top_bars = random_top_bars(&mut Rng::new(module.seed ^ 0x70B0), &module);
+    Ok(module)
+}
+
+/// None to three bars on the top plate inside the beams, from a stream of
+/// their own (the module's seed) so the module's other draws stay as they
+/// were: mostly along the module's axes, dark (pipes, seams) or painted
+/// like the beams (cable trays).
+fn random_top_bars(rng: &mut Rng, m: &Module) -> Vec<TopBar> {
+    let [w, d, _] = m.size;
+    let inner = m.beam_width + 0.1;
+    (0..(rng.unit() * 4.0) as usize)
+        .map(|_| {
+            let along = rng.unit() < 0.5;
+            let len = rng.range(0.8, 2.5);
+            let turn = rng.range(-5.0f64, 5.0).to_radians() + if along { 0.0 } else { FRAC_PI_2 };
+            let from = [
+                rng.range(-w / 2.0 + inner, w / 2.0 - inner),
+                rng.range(inner, d - inner),
+            ];
+            let to = [
+                (from[0] + len * turn.cos()).clamp(-w / 2.0 + inner, w / 2.0 - inner),
+                (from[1] + len * turn.sin()).clamp(inner, d - inner),
+            ];
+            let colour = if rng.unit() < 0.6 {
+                let v = rng.range(0.05, 0.15);
+                [v, v * 1.05, v]
+            } else {
+                m.beam_colour.map(|c| c * rng.range(0.7, 1.0))
+            };
+            TopBar {
+                from,
+                to,
+                half_width: rng.range(0.02, 0.06),
+                colour,
+            }
+        })
+        .collect()
 }
 
 /// One to three label plates on the top plate, inside the beams, at least

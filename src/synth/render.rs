@@ -123,6 +123,26 @@ pub struct Clutter {
     pub colour: Rgb,
 }
 
+/// A bar on the top plate: from (a0, b0) to (a1, b1), module frame, m.
+#[derive(Clone, Copy, Debug)]
+pub struct TopBar {
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub half_width: f64,
+    pub colour: Rgb,
+}
+
+impl TopBar {
+    /// Whether top-plate point (a, b) lies on the bar.
+    fn covers(&self, a: f64, b: f64) -> bool {
+        let (dx, dy) = (self.to[0] - self.from[0], self.to[1] - self.from[1]);
+        let len2 = (dx * dx + dy * dy).max(1e-12);
+        let t = (((a - self.from[0]) * dx + (b - self.from[1]) * dy) / len2).clamp(0.0, 1.0);
+        let (ex, ey) = (a - self.from[0] - t * dx, b - self.from[1] - t * dy);
+        ex * ex + ey * ey < self.half_width * self.half_width
+    }
+}
+
 #[derive(Clone)]
 pub struct Module {
     /// Along the facing side, depth, height (m).
@@ -134,6 +154,9 @@ pub struct Module {
     pub valves: Vec<(f64, f64, f64)>,
     pub labels: Vec<LabelPlate>,
     pub clutter: Vec<Clutter>,
+    /// Straight bars lying on the top plate (pipes, cable trays, hatch
+    /// seams): level lines in a view over the plate that are no edge.
+    pub top_bars: Vec<TopBar>,
     /// 0..1: how much of the top plate is under sediment.
     pub sediment: f64,
     pub seed: u64,
@@ -358,6 +381,12 @@ fn module_albedo(m: &Module, p: [f64; 3], normal: [f64; 3]) -> Rgb {
             if let Some(col) = plate.sample(a, b) {
                 return col;
             }
+        }
+        if let Some(bar) = m.top_bars.iter().find(|t| t.covers(a, b)) {
+            return scale(
+                bar.colour,
+                0.9 + 0.1 * value_noise(a * 8.0, b * 8.0, m.seed ^ 13),
+            );
         }
         let bw = m.beam_width;
         if a < -w / 2.0 + bw || a > w / 2.0 - bw || b < bw || b > d - bw {
