@@ -11,7 +11,7 @@
 //! frame disagree with it about the heading. The confidence combines
 //! these measurements; below a threshold the frame says `search`.
 
-use super::profile::{edge_profile, ProfileWidths, MIN_STEP};
+use super::profile::{ProfileWidths, MIN_STEP};
 use super::rotation::ClassifiedLine;
 use crate::geometry::{Camera, Point};
 use crate::stages::refine::Segment;
@@ -106,24 +106,29 @@ pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<R
     let w = ctx.widths;
     // The step is looked for in grey and in saturation: a yellow beam
     // against a face in the lamp's hot-spot can match it in grey.
-    let views = [ctx.gray, ctx.saturation];
-    let mut signs = [0.0; 2];
-    for (sign, img) in signs.iter_mut().zip(views) {
-        let whole = edge_profile(img, s, w.core, w.near, w.far)?;
-        *sign = (whole.above - whole.below).signum();
-    }
+    // The step is looked for in grey and in saturation: a yellow beam
+    // against a face in the lamp's hot-spot can match it in grey.
+    let views = [
+        piece_sides(ctx.gray, s, w)?,
+        piece_sides(ctx.saturation, s, w)?,
+    ];
+    let signs = views.map(|pieces| {
+        let (b, a) = pieces
+            .iter()
+            .flatten()
+            .fold((0.0, 0.0), |acc, p| (acc.0 + p.below, acc.1 + p.above));
+        (a - b).signum()
+    });
     let (mut steady, mut observed) = (0, 0);
     for i in 0..PIECES {
-        let piece = sub_segment(s, i as f64 / PIECES as f64, (i + 1) as f64 / PIECES as f64);
         let (mut seen, mut agrees) = (false, false);
-        for (sign, img) in signs.iter().zip(views) {
-            let p = edge_profile(img, &piece, w.core, w.near, w.far)?;
+        for (sign, pieces) in signs.iter().zip(&views) {
             // Both sides clipped (blown out or black): the sensor shows no
             // step there, which is no evidence either way.
             let clipped = |v: f64| !(CLIP_LOW..=CLIP_HIGH).contains(&v);
-            if p.samples == 0 || (clipped(p.above) && clipped(p.below)) {
+            let Some(p) = pieces[i].filter(|p| !(clipped(p.above) && clipped(p.below))) else {
                 continue;
-            }
+            };
             seen = true;
             agrees |= (p.above - p.below) * sign >= MIN_STEP;
         }
@@ -167,20 +172,67 @@ pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<R
     })
 }
 
-/// The part of `s` between fractions `t0` and `t1` of its length.
-fn sub_segment(s: &Segment, t0: f64, t1: f64) -> Segment {
-    let at = |t: f64| {
-        Point::new(
-            s.start.x + (s.end.x - s.start.x) * t,
-            s.start.y + (s.end.y - s.start.y) * t,
-        )
-    };
-    Segment {
-        line: s.line,
-        start: at(t0),
-        end: at(t1),
-        support: 0,
+/// Mean levels of the two sides of one piece of a line.
+#[derive(Clone, Copy, Debug)]
+struct Sides {
+    /// On the normal's negative side (as in [`super::profile::edge_profile`]).
+    below: f64,
+    above: f64,
+}
+
+/// The two sides' mean levels in each of [`PIECES`] pieces along `s`, in
+/// one pass: every other pixel along it, every pixel between `near` and
+/// `far` across, where both bands are inside the frame (None for a piece
+/// with no such place).
+fn piece_sides(img: &Mat, s: &Segment, w: ProfileWidths) -> Result<[Option<Sides>; PIECES]> {
+    use opencv::prelude::*;
+    let mut out = [None; PIECES];
+    let length = s.length();
+    if length < 1.0 {
+        return Ok(out);
     }
+    let (cols, rows) = (img.cols() as f64, img.rows() as f64);
+    let (ux, uy) = (
+        (s.end.x - s.start.x) / length,
+        (s.end.y - s.start.y) / length,
+    );
+    let (nx, ny) = (-uy, ux);
+    let data = img.data_bytes()?;
+    let stride = img.mat_step().first().copied().unwrap_or(0);
+    let (o0, o1) = (w.near.ceil().max(1.0) as i32, w.far.floor().max(1.0) as i32);
+    let offsets: Vec<f64> = (o0..=o1.max(o0)).map(f64::from).collect();
+    let inside = |x: f64, y: f64| x >= 0.0 && y >= 0.0 && x < cols - 0.5 && y < rows - 0.5;
+    let at = |x: f64, y: f64| data[y.round() as usize * stride + x.round() as usize] as f64;
+    let mut sums = [(0.0, 0.0, 0usize); PIECES];
+    let mut t = 0.0;
+    while t <= length {
+        let (px, py) = (s.start.x + ux * t, s.start.y + uy * t);
+        let piece = ((t / length * PIECES as f64) as usize).min(PIECES - 1);
+        t += 2.0;
+        let far = offsets.last().copied().unwrap_or(1.0);
+        if !inside(px + nx * far, py + ny * far) || !inside(px - nx * far, py - ny * far) {
+            continue;
+        }
+        let (mut b, mut a) = (0.0, 0.0);
+        for o in &offsets {
+            a += at(px + nx * o, py + ny * o);
+            b += at(px - nx * o, py - ny * o);
+        }
+        let k = offsets.len() as f64;
+        let acc = &mut sums[piece];
+        acc.0 += b / k;
+        acc.1 += a / k;
+        acc.2 += 1;
+    }
+    for (slot, (b, a, n)) in out.iter_mut().zip(sums) {
+        if n > 0 {
+            *slot = Some(Sides {
+                below: b / n as f64,
+                above: a / n as f64,
+            });
+        }
+    }
+    Ok(out)
 }
 
 /// A candidate reference edge, what supports it and how sure that is.
