@@ -13,9 +13,9 @@ fn generated_set_meets_the_regression_gates() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
     let s = set.to_str().unwrap();
-    // The six scenarios the gates were set on; `seabed` (issue 19) is a
-    // held-out family the pipeline does not yet pass, measured by `eval`
-    // and reported in docs/results.md, not gated here.
+    // The six scenarios the gates were set on, and the two blind ones of
+    // issue 19 (a lit seabed, a close view over the top plate), whose
+    // frames count in the false-structure gate.
     let scenarios = [
         "rotation_sweep",
         "lateral_sweep",
@@ -23,6 +23,8 @@ fn generated_set_meets_the_regression_gates() {
         "random_walk",
         "label_closeup",
         "open_water",
+        "seabed",
+        "top_closeup",
     ];
     let mut args = vec![
         "synth", "--out", s, "--frames", "12", "--seed", "2024", "--width", "640", "--height",
@@ -53,7 +55,7 @@ fn generated_set_meets_the_regression_gates() {
             .as_f64()
             .unwrap_or_else(|| panic!("{k} missing: {all}"))
     };
-    assert_eq!(all["frames_truth"], 72);
+    assert_eq!(all["frames_truth"], 96);
     assert!(
         get("turn_accuracy") >= 0.9,
         "turn accuracy {}\n{table}",
@@ -89,6 +91,9 @@ fn generated_set_meets_the_regression_gates() {
         get("label_f1")
     );
     assert!(
+        // Over open water, the seabed and the close view over the top
+        // plate: 30.6% at the start of issue 19 (the seabed's 11 of 12
+        // frames, the top plate's 0), 0% with departure 51.
         get("false_structure_rate") <= 0.05,
         "false structure {}\n{table}",
         get("false_structure_rate")

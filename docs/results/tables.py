@@ -104,3 +104,36 @@ if cols:
     order = ["preprocess", "line_mask", "edges", "hough", "merge_refine_classify", "guidance", "labels"]
     print(md(["stage (wall ms per frame, per worker)"] + [c[0] for c in cols],
              [[s] + [f"{c[1][s]:.2f}" for c in cols] for s in order]))
+
+# Held-out families (issue 19): per set, the build at the start of the
+# issue and the current one on the same clips.
+HELDOUT = [  # (set name, start file, current file)
+    ("9201", "heldout-9201-start.json", "heldout-9201.json"),
+    ("9202", "heldout-9202-start.json", "heldout-9202.json"),
+    ("9203-cam", "heldout-9203-cam-start.json", "heldout-9203-cam.json"),
+    ("9204-hd", "heldout-9204-hd-start.json", "heldout-9204-hd.json"),
+]
+HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
+                "reference when blind"]
+
+
+def held_row(m):
+    return [turn(m), num(m["yaw_mae_deg"]), pct(m["sway_accuracy"]), labels(m),
+            pct(m["false_structure_rate"]), pct(m.get("reference_when_blind"))]
+
+
+if any(load(f) for _, f, _ in HELDOUT):
+    print("\n### Held-out families\n")
+    for name, start_f, now_f in HELDOUT:
+        start, now = load(start_f), load(now_f)
+        if not (start and now):
+            continue
+        print(f"\n#### Set {name} (`{start_f}` -> `{now_f}`)\n")
+        rows = []
+        for sc in sorted(now["scenarios"]):
+            for tag, e in (("start", start), ("now", now)):
+                if sc in e["scenarios"]:
+                    rows.append([sc, tag] + held_row(e["scenarios"][sc]))
+        for tag, e in (("start", start), ("now", now)):
+            rows.append(["all", tag] + held_row(e["overall"]))
+        print(md(["family", "build"] + HELD_METRICS, rows))
