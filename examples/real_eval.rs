@@ -1,7 +1,7 @@
 //! The real-frame metrics of tests/real_frames.rs on fixed halves, to
 //! tune on one half and report the other (docs/results.md, "Real frames").
 //!
-//!     cargo run --release --example real_eval -- [yud|transdec|both] [DATA]
+//!     cargo run --release --example real_eval -- [yud|transdec|both] [DATA] [-v] [--without NAME]
 //!
 //! York Urban (`yud-train`): the photographs sorted by file name, even
 //! index (0, 2, ...) the tuning half "A", odd index the held-out half "B".
@@ -11,8 +11,9 @@
 
 use anyhow::{Context, Result};
 use opencv::imgcodecs;
-use rovvision::params::Params;
+use rovvision::params::{Departures, Params};
 use rovvision::pipeline::Pipeline;
+use rovvision::pipeline::StageTimings;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -45,16 +46,19 @@ fn yud(dir: &Path, verbose: bool) -> Result<()> {
     gt.sort_by(|a, b| a["image"].as_str().cmp(&b["image"].as_str()));
     let mut params = Params::default();
     params.camera.hfov_deg = 50.7;
+    params.departures = departures();
     let pipeline = Pipeline::new(params);
     let (mut halves, mut missing) = ([Vec::new(), Vec::new()], [0, 0]);
     let mut all = Vec::new();
     let mut seconds = 0.0;
+    let mut stages = [0.0; 7];
     for (i, entry) in gt.iter().enumerate() {
         let name = entry["image"].as_str().context("image")?;
         let img = load(&dir.join(name))?;
         let clock = Instant::now();
         let a = pipeline.analyze(&img)?;
         seconds += clock.elapsed().as_secs_f64();
+        add(&mut stages, &a.timings);
         let Some(vp) = a.vanishing_point else {
             missing[i % 2] += 1;
             if verbose {
@@ -104,8 +108,9 @@ fn yud(dir: &Path, verbose: bool) -> Result<()> {
     }
     println!("yud all: {}", stats(all));
     println!(
-        "yud time per frame {:.1} ms",
-        1000.0 * seconds / gt.len() as f64
+        "yud time per frame {:.1} ms ({})",
+        1000.0 * seconds / gt.len() as f64,
+        per_stage(&stages, gt.len())
     );
     Ok(())
 }
@@ -113,9 +118,12 @@ fn yud(dir: &Path, verbose: bool) -> Result<()> {
 fn transdec(dir: &Path, verbose: bool) -> Result<()> {
     let ann: Vec<Value> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("annotations.json"))?)?;
-    let pipeline = Pipeline::new(Params::default());
+    let mut params = Params::default();
+    params.departures = departures();
+    let pipeline = Pipeline::new(params);
     let (mut posts, mut hits, mut frames, mut answered) = ([0; 2], [0; 2], [0; 2], [0; 2]);
     let mut seconds = 0.0;
+    let mut stages = [0.0; 7];
     for entry in &ann {
         let name = entry["image"].as_str().context("image")?;
         let num: u32 = name.trim_end_matches(".jpg").parse()?;
@@ -128,6 +136,7 @@ fn transdec(dir: &Path, verbose: bool) -> Result<()> {
         let Ok(a) = a else {
             continue;
         };
+        add(&mut stages, &a.timings);
         answered[half] += 1;
         for obj in entry["objects"].as_array().context("objects")? {
             if obj["name"] != "qual_gate" {
@@ -180,16 +189,51 @@ fn transdec(dir: &Path, verbose: bool) -> Result<()> {
         100.0 * h as f64 / p.max(1) as f64
     );
     println!(
-        "transdec time per frame {:.1} ms",
-        1000.0 * seconds / ann.len() as f64
+        "transdec time per frame {:.1} ms ({})",
+        1000.0 * seconds / ann.len() as f64,
+        per_stage(&stages, ann.len())
     );
     Ok(())
+}
+
+fn add(sum: &mut [f64; 7], t: &StageTimings) {
+    for (s, v) in sum.iter_mut().zip(t.values()) {
+        *s += v;
+    }
+}
+
+/// Mean ms per stage.
+fn per_stage(sum: &[f64; 7], n: usize) -> String {
+    StageTimings::NAMES
+        .iter()
+        .zip(sum)
+        .map(|(name, s)| format!("{name} {:.1}", 1000.0 * s / n as f64))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Every departure but those named by `--without NAME` (repeatable).
+fn departures() -> Departures {
+    let args: Vec<String> = std::env::args().collect();
+    let mut d = Departures::all();
+    for w in args.windows(2).filter(|w| w[0] == "--without") {
+        d = d.without(Departures::by_name(&w[1]).expect("a departure's name"));
+    }
+    d
 }
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let verbose = args.iter().any(|a| a == "-v");
-    let rest: Vec<&String> = args.iter().filter(|a| *a != "-v").collect();
+    let mut rest: Vec<&String> = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == "--without" {
+            it.next();
+        } else if a != "-v" {
+            rest.push(a);
+        }
+    }
     let which = rest.first().map(|s| s.as_str()).unwrap_or("both");
     let data = rest
         .get(1)

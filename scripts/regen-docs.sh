@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked --quiet
-bin=target/release/rovvision
+bin=${CARGO_TARGET_DIR:-target}/release/rovvision
 python3 - "$bin" <<'PY'
 import subprocess, sys, re
 bin = sys.argv[1]

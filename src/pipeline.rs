@@ -1,6 +1,7 @@
 //! The per-frame pipeline: chains the stages and yields one analysis.
 
 use crate::geometry::{Camera, PixelScale, Point};
+use crate::imaging::segments::GradientSegment;
 use crate::params::{Departure, FrameSizes, Params};
 use crate::stages::classify::{classify_merged, EdgeEvidence};
 use crate::stages::edges::edge_map;
@@ -17,7 +18,7 @@ use crate::stages::rotation::{
 };
 use crate::stages::suggestion::{suggest, Suggestion};
 use crate::stages::translation::{lateral_target, TargetFrame, Translation};
-use crate::stages::vanishing::vanishing_point;
+use crate::stages::vanishing::{vanishing_point, vertical_segments, VerticalSegmentRules};
 use anyhow::Result;
 use opencv::core::{Mat, Size};
 use opencv::imgproc;
@@ -347,7 +348,24 @@ impl Pipeline {
         };
         lap(&mut t.labels);
 
-        let g = self.guidance(&pre, &lines, &hough, &labels, evidence, &camera, &fp);
+        let vertical = if p.departures.on(Departure::RobustVanishingPoint)
+            && p.departures.on(Departure::GradientVanishingPoint)
+        {
+            vertical_segments(
+                &pre.gray,
+                &overlay,
+                VerticalSegmentRules {
+                    min_gradient: p.lines.vp_gradient,
+                    min_length: fp.lines.vp_segment,
+                    max_segments: p.lines.vp_max_segments,
+                },
+            )?
+        } else {
+            Vec::new()
+        };
+        let g = self.guidance(
+            &pre, &lines, &hough, &vertical, &labels, evidence, &camera, &fp,
+        );
         lap(&mut t.guidance);
         let suggestion = suggest(g.rotation.as_ref(), g.translation.as_ref());
         Ok(FrameAnalysis {
@@ -413,6 +431,7 @@ impl Pipeline {
         pre: &Preprocessed,
         lines: &[ClassifiedLine],
         hough: &[VotedLine],
+        vertical: &[GradientSegment],
         labels: &[LabelBox],
         evidence: Option<&EdgeEvidence>,
         camera: &Camera,
@@ -444,7 +463,7 @@ impl Pipeline {
             maneuver: rotation
                 .as_ref()
                 .map(|r| maneuver(r, p.guidance.maneuver_sway_m)),
-            vanishing_point: vanishing_point(lines, hough, evidence, camera, robust),
+            vanishing_point: vanishing_point(lines, hough, evidence, vertical, camera, robust),
             translation: rotation
                 .as_ref()
                 .map(|r| self.translation_of(r, lines, camera, fp)),

@@ -140,18 +140,23 @@ fn york_urban_photographs_analyse_cleanly() {
         errors.len(),
         gt.len()
     );
-    // Regression gates: 48 of 51 found before departure 48, 50 with it.
+    // Regression gates: 48 of 51 found before departure 48, 50 with it,
+    // 51 with the gradient segments (departure 52).
     assert!(
-        10 * errors.len() >= 9 * gt.len(),
+        errors.len() + 1 >= gt.len(),
         "VP found in only {} images",
         errors.len()
     );
     // 1.68 deg when set (the spherical estimator), 2.09 after the line
     // mask kept beams, 1.59 with the point refined on the strongest 64
     // vertical Hough lines, each fitted to its edge, 1.29 with frame-sized
-    // mask blobs kept visible (departure 48).
+    // mask blobs kept visible (departure 48), 0.59 on the gradient
+    // segments (departure 52; half B, held out from its tuning, 0.57:
+    // `examples/real_eval.rs`).
     assert!(
-        median <= 1.5,
-        "median vertical VP error {median:.2} deg > 1.5"
+        median <= 0.8,
+        "median vertical VP error {median:.2} deg > 0.8"
     );
+    // 3.31 deg before departure 52, 1.19 with it.
+    assert!(p75 <= 1.6, "75th percentile {p75:.2} deg > 1.6");
 }

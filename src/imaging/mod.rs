@@ -8,3 +8,4 @@ pub mod components;
 pub mod filters;
 pub mod grain;
 pub mod histogram;
+pub mod segments;

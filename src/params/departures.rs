@@ -116,6 +116,10 @@ departures! {
     /// sphere of directions and refined on every vertical edge, not as the
     /// least-squares intersection of classes 4-6.
     RobustVanishingPoint = "robust-vp", numbers "5, 31", test "stages::vanishing::tests::robust_point_ignores_lines_meeting_elsewhere";
+    /// The vertical vanishing point is found on straight segments of the
+    /// grey image's gradient, fitted across each edge's profile and not
+    /// hidden by the interference mask, not on the merged Hough lines.
+    GradientVanishingPoint = "gradient-vp", numbers "52", test "stages::vanishing::tests::gradient_segments_fix_a_facades_vertical_to_a_tenth_of_a_degree";
 }
 
 /// The set of departures in force.

@@ -106,6 +106,14 @@ param_group! {
         /// Refinement: a visible gap in the edge run longer than this ends
         /// the line's extent.
         refine_gap_px: f64 = 25.0, Check::Positive, Scaling::Length, "px";
+        /// Vertical vanishing point (departure gradient-vp): least gradient
+        /// of a segment's pixels, 3x3 Sobel units (8 per grey level per px).
+        vp_gradient: f64 = 40.0, Check::Positive, Scaling::Fixed, "level";
+        /// Vertical vanishing point: shortest gradient segment, px.
+        vp_segment_px: f64 = 30.0, Check::Positive, Scaling::Length, "px";
+        /// Vertical vanishing point: at most this many gradient segments,
+        /// the longest.
+        vp_max_segments: usize = 256, Check::AtLeast(2.0), Scaling::Fixed, "segments";
     }
 }
 
@@ -313,6 +321,7 @@ impl Params {
                 merge_rho: l.merge_rho_px * k,
                 refine_tolerance: (l.refine_tolerance_px * k).max(MIN_REFINE_TOLERANCE_PX),
                 refine_gap: (l.refine_gap_px * k).max(MIN_REFINE_GAP_PX),
+                vp_segment: (l.vp_segment_px * k).max(MIN_VP_SEGMENT_PX),
             },
             labels: LabelSizes {
                 close: size.odd(lb.label_close_px),
@@ -337,6 +346,9 @@ const MIN_REFINE_TOLERANCE_PX: f64 = 1.5;
 /// Nor its largest gap below this: a gap of a few pixels is compression or
 /// a grain speck, not the end of an edge.
 const MIN_REFINE_GAP_PX: f64 = 4.0;
+/// Nor the shortest vanishing-point segment below this, px: shorter
+/// regions of one gradient direction are texture and corners.
+const MIN_VP_SEGMENT_PX: f64 = 10.0;
 /// Nor the smallest mask blob below this area, px.
 const MIN_BLOB_PX: f64 = 4.0;
 
@@ -403,6 +415,8 @@ pub struct LineSizes {
     pub merge_rho: f64,
     pub refine_tolerance: f64,
     pub refine_gap: f64,
+    /// The shortest gradient segment of the vertical vanishing point.
+    pub vp_segment: f64,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -4,6 +4,9 @@ use super::classify::{classify, ClassifiedLine, EdgeEvidence};
 use super::hough::VotedLine;
 use super::refine::{distinct, Segment};
 use crate::geometry::{Camera, Line, Point};
+use crate::imaging::segments::{gradient_segments, GradientSegment, SegmentConfig};
+use anyhow::Result;
+use opencv::core::Mat;
 
 /// Least-squares intersection: the point minimising the sum of squared
 /// distances to the lines. `None` for fewer than two lines or when they
@@ -253,12 +256,15 @@ struct Prior {
 /// likely for a long segment as for a short one. The best distinct
 /// hypotheses are refined by re-weighted least squares, where length does
 /// count (a longer fit is more precise), and re-scored; the best refined
-/// one wins. `None` when it lies at infinity (parallel lines).
+/// one wins. `None` when it lies at infinity (parallel lines). Hypotheses
+/// are the pairs among the first `pairs_of` lines (the caller's strongest):
+/// the cost is bounded by `pairs_of` squared times the lines.
 fn robust_direction(
     lines: &[AnchoredLine],
     tol_rad: f64,
     sphere: &Sphere,
     prior: Prior,
+    pairs_of: usize,
 ) -> Option<Point> {
     let arcs: Vec<Arc> = lines.iter().filter_map(|l| Arc::new(l, sphere)).collect();
     if arcs.len() < 2 {
@@ -281,8 +287,9 @@ fn robust_direction(
         support * roll
     };
     let mut hypotheses: Vec<(f64, V3)> = Vec::new();
-    for i in 0..arcs.len() {
-        for j in i + 1..arcs.len() {
+    let firsts = arcs.len().min(pairs_of);
+    for i in 0..firsts {
+        for j in i + 1..firsts {
             let Some(d) = unit(cross(arcs[i].n, arcs[j].n)) else {
                 continue;
             };
@@ -346,6 +353,7 @@ pub fn robust_intersection(
             horizon,
             roll_scale: None,
         },
+        usize::MAX,
     )
 }
 
@@ -365,6 +373,12 @@ pub const VERTICAL_TOL_DEG: f64 = 2.0;
 /// the tilt moves the point along the centre line, and a camera level
 /// rather than tilted as configured must still find its vertical.
 pub fn vertical_vanishing_point(lines: &[AnchoredLine], camera: &Camera) -> Option<Point> {
+    vertical_point_of(lines, camera, usize::MAX)
+}
+
+/// [`vertical_vanishing_point`] with hypotheses from the first `pairs_of`
+/// lines only.
+fn vertical_point_of(lines: &[AnchoredLine], camera: &Camera, pairs_of: usize) -> Option<Point> {
     let sphere = Sphere {
         cx: camera.cx,
         cy: camera.cy,
@@ -378,8 +392,66 @@ pub fn vertical_vanishing_point(lines: &[AnchoredLine], camera: &Camera) -> Opti
             horizon: Some((camera.horizon_row(), 0.1 * camera.f)),
             roll_scale: Some(ROLL_PRIOR_DEG.to_radians()),
         },
+        pairs_of,
     )
 }
+
+/// What the gradient segments of departure `gradient-vp` are cut from the
+/// frame with (see [`vertical_segments`]).
+#[derive(Clone, Copy, Debug)]
+pub struct VerticalSegmentRules {
+    /// Least gradient, 3x3 Sobel units (`--vp-gradient`).
+    pub min_gradient: f64,
+    /// Shortest segment, px (`--vp-segment-px`, resolved).
+    pub min_length: f64,
+    /// At most this many, the longest (`--vp-max-segments`).
+    pub max_segments: usize,
+}
+
+/// Departure 52 (`gradient-vp`): the near-vertical straight segments of
+/// the grey image's gradient where `keep` is set (the overlay text's
+/// keep-mask: the interference mask, made to hide plates and glare, also
+/// hides sunlit walls and pale structure whose edges fix the point),
+/// longest first. A region of one gradient direction is fitted across the
+/// whole blurred profile of its edge with each pixel's own weight; the
+/// line stages' Canny chains after a blur of 11 px at 480 rows are a pixel
+/// wide and merge the close edges of window frames and mullions. Cost:
+/// one blur, one 3x3 gradient and one pass growing each pixel into at most
+/// one region.
+pub fn vertical_segments(
+    gray: &Mat,
+    keep: &Mat,
+    rules: VerticalSegmentRules,
+) -> Result<Vec<GradientSegment>> {
+    let config = SegmentConfig {
+        sigma: SEGMENT_SIGMA_PX,
+        min_gradient: rules.min_gradient,
+        angle_tol_rad: SEGMENT_ANGLE_TOL_DEG.to_radians(),
+        min_length: rules.min_length,
+        steep_only: true,
+        max_segments: rules.max_segments,
+    };
+    Ok(gradient_segments(gray, Some(keep), &config)?
+        .into_iter()
+        .filter(|s| classify(&Line::through(s.start, s.end)).is_some_and(|c| c.is_vertical()))
+        .collect())
+}
+
+/// The gradient segments' blur, px: enough to tie a JPEG's or a camera's
+/// noise into a region, little enough to keep two edges 4 px apart apart.
+/// York Urban half A (the tuning half, docs/results.md): segments fitted
+/// after sigma 0.6, 1.0 and 1.5 px fixed the true vertical (every segment
+/// within 1 deg of it, re-weighted) to a median 0.64, 0.53 and 0.88 deg.
+pub const SEGMENT_SIGMA_PX: f64 = 1.0;
+
+/// A pixel joins a region within this angle of its mean gradient
+/// direction (LSD's 22.5 deg).
+pub const SEGMENT_ANGLE_TOL_DEG: f64 = 22.5;
+
+/// Hypotheses of the gradient point are the pairs of the longest this
+/// many segments; every segment scores them. York Urban half A: 32 and 64
+/// gave the same median (0.86 deg at the 2 deg tolerance).
+pub const VP_HYPOTHESIS_SEGMENTS: usize = 32;
 
 /// The vertical vanishing point `start`, refined (re-weighted least
 /// squares at the agreement tolerance, as [`vertical_vanishing_point`]'s
@@ -411,16 +483,32 @@ pub fn refine_vertical_vanishing_point(
 
 /// The vertical vanishing point of the frame's near-vertical lines. With
 /// `robust` (departure `robust-vp`) the estimate on the camera's sphere of
-/// directions, refined (with `evidence`, departure `refine-lines`) on every
-/// near-vertical Hough line fitted to its own edge; without, the
+/// directions: on the gradient `segments` of departure 52 (`gradient-vp`)
+/// where there are any and they give a point; else on the merged lines,
+/// refined (with `evidence`, departure `refine-lines`) on every
+/// near-vertical Hough line fitted to its own edge. Without `robust`, the
 /// least-squares intersection of classes 4-6.
 pub fn vanishing_point(
     lines: &[ClassifiedLine],
     hough: &[VotedLine],
     evidence: Option<&EdgeEvidence>,
+    segments: &[GradientSegment],
     camera: &Camera,
     robust: bool,
 ) -> Option<Point> {
+    if robust {
+        let steep: Vec<AnchoredLine> = segments
+            .iter()
+            .map(|s| AnchoredLine {
+                line: Line::through(s.start, s.end),
+                anchor: s.start.midpoint(s.end),
+                weight: s.length().max(1.0),
+            })
+            .collect();
+        if let Some(vp) = vertical_point_of(&steep, camera, VP_HYPOTHESIS_SEGMENTS) {
+            return Some(vp);
+        }
+    }
     let verticals: Vec<AnchoredLine> = lines
         .iter()
         .filter(|l| l.class.is_vertical())
@@ -708,6 +796,71 @@ mod tests {
             err < 1.0 && err < best_pair / 5.0,
             "{p:?}: {err} deg, pairs {pairs:?}"
         );
+    }
+
+    #[test]
+    fn gradient_segments_fix_a_facades_vertical_to_a_tenth_of_a_degree() {
+        use opencv::core::{self, Scalar, Vector};
+        use opencv::imgproc;
+        // A pale facade seen by a camera looking up: dark window columns
+        // whose sides meet far above the frame, drawn anti-aliased, and a
+        // few level sills, which are not steep and must not count.
+        let cam = Camera::from_hfov(640, 480, 50.7, 45.0);
+        let vp = Point::new(cam.cx + 150.0, cam.cy - 9000.0);
+        let mut img =
+            Mat::new_rows_cols_with_default(480, 640, core::CV_8UC1, Scalar::all(200.0)).unwrap();
+        let x_at = |x0: f64, y: f64| x0 + (vp.x - x0) * (y - 480.0) / (vp.y - 480.0);
+        let sub = |x: f64, y: f64| core::Point::new((x * 16.0) as i32, (y * 16.0) as i32);
+        for x0 in [60.0, 170.0, 300.0, 430.0, 550.0] {
+            let quad: Vector<core::Point> = [
+                sub(x_at(x0, 40.0), 40.0),
+                sub(x_at(x0 + 45.0, 40.0), 40.0),
+                sub(x_at(x0 + 45.0, 440.0), 440.0),
+                sub(x_at(x0, 440.0), 440.0),
+            ]
+            .into_iter()
+            .collect();
+            imgproc::fill_poly(
+                &mut img,
+                &Vector::<Vector<core::Point>>::from(vec![quad]),
+                Scalar::all(70.0),
+                imgproc::LINE_AA,
+                4,
+                core::Point::new(0, 0),
+            )
+            .unwrap();
+        }
+        for y in [120, 260, 400] {
+            imgproc::line(
+                &mut img,
+                core::Point::new(0, y),
+                core::Point::new(639, y + 6),
+                Scalar::all(120.0),
+                3,
+                imgproc::LINE_AA,
+                0,
+            )
+            .unwrap();
+        }
+        let keep =
+            Mat::new_rows_cols_with_default(480, 640, core::CV_8UC1, Scalar::all(255.0)).unwrap();
+        let rules = VerticalSegmentRules {
+            min_gradient: 40.0,
+            min_length: 20.0,
+            max_segments: 256,
+        };
+        let segs = vertical_segments(&img, &keep, rules).unwrap();
+        assert!(segs.len() >= 10, "{} segments", segs.len());
+        let p = vanishing_point(&[], &[], None, &segs, &cam, true).unwrap();
+        let d = [vp.x - cam.cx, vp.y - cam.cy, cam.f];
+        let err = angle_deg(&cam, p, d);
+        assert!(err < 0.1, "{p:?}: {err} deg");
+        // Without the segments (departure off) and without lines: none.
+        assert!(vanishing_point(&[], &[], None, &[], &cam, true).is_none());
+        // Where the keep-mask hides the facade, no segment is cut.
+        let hidden =
+            Mat::new_rows_cols_with_default(480, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        assert!(vertical_segments(&img, &hidden, rules).unwrap().is_empty());
     }
 
     #[test]
