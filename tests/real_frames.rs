@@ -83,7 +83,9 @@ fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
     let labelled_rate = labelled as f64 / ann.len() as f64;
     eprintln!("transdec-dev: {} frames, gate posts with a near-vertical line: {posts_hit}/{posts} ({:.1}%), frames with a reference edge: {guided} ({:.1}%), frames with a (false) label box: {labelled} ({:.1}%)", ann.len(), 100.0 * hit_rate, 100.0 * guided_rate, 100.0 * labelled_rate);
     assert!(posts > 50);
-    assert!(hit_rate >= 0.5, "post hit rate {hit_rate}");
+    // 88.9% (168 of 189) before departure 53, 92.1% (174) with it (half
+    // B, held out from its tuning: 93.3%; `examples/real_eval.rs`).
+    assert!(hit_rate >= 0.9, "post hit rate {hit_rate}");
     // Measured 12.0% when set: 28 frames, mostly white bin covers and
     // target boards (15.8% for the previous round's text boxes, 21.4%
     // before plates had to be level rectangles).

@@ -120,6 +120,10 @@ departures! {
     /// grey image's gradient, fitted across each edge's profile and not
     /// hidden by the interference mask, not on the merged Hough lines.
     GradientVanishingPoint = "gradient-vp", numbers "52", test "stages::vanishing::tests::gradient_segments_fix_a_facades_vertical_to_a_tenth_of_a_degree";
+    /// Steep Hough lines beyond the line cap are kept up to their own
+    /// minimum: a textured surface's level lines crowded out posts and
+    /// side edges.
+    SteepLines = "steep-lines", numbers "53", test "stages::hough::tests::steep_lines_beyond_the_cap_are_kept_to_their_own_minimum";
 }
 
 /// The set of departures in force.

@@ -96,6 +96,10 @@ param_group! {
         hough_votes: f64 = 60.0, Check::Positive, Scaling::Length, "votes";
         /// At most this many Hough lines (strongest first) are merged.
         hough_max_lines: usize = 400, Check::AtLeast(1.0), Scaling::Fixed, "lines";
+        /// Beyond --hough-max-lines, steep lines (normal within 45 degrees
+        /// of the x axis) are kept until this many steep lines are kept
+        /// (departure steep-lines).
+        hough_min_steep_lines: usize = 100, Check::NonNegative, Scaling::Fixed, "lines";
         /// Duplicate lines: largest normal-angle difference, radians.
         merge_theta_rad: f64 = 0.25, Check::NonNegative, Scaling::Fixed, "rad";
         /// Duplicate lines: largest rho difference, px.
@@ -318,6 +322,11 @@ impl Params {
             },
             lines: LineSizes {
                 hough_votes: size.length(l.hough_votes),
+                hough_min_steep: if on(Departure::SteepLines) {
+                    l.hough_min_steep_lines
+                } else {
+                    0
+                },
                 merge_rho: l.merge_rho_px * k,
                 refine_tolerance: (l.refine_tolerance_px * k).max(MIN_REFINE_TOLERANCE_PX),
                 refine_gap: (l.refine_gap_px * k).max(MIN_REFINE_GAP_PX),
@@ -412,6 +421,8 @@ pub struct EdgeSizes {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LineSizes {
     pub hough_votes: i32,
+    /// 0 when the `steep-lines` departure is off.
+    pub hough_min_steep: usize,
     pub merge_rho: f64,
     pub refine_tolerance: f64,
     pub refine_gap: f64,
