@@ -118,9 +118,10 @@ fn yud(dir: &Path, verbose: bool) -> Result<()> {
 fn transdec(dir: &Path, verbose: bool) -> Result<()> {
     let ann: Vec<Value> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("annotations.json"))?)?;
-    let mut params = Params::default();
-    params.departures = departures();
-    let pipeline = Pipeline::new(params);
+    let pipeline = Pipeline::new(Params {
+        departures: departures(),
+        ..Default::default()
+    });
     let (mut posts, mut hits, mut frames, mut answered) = ([0; 2], [0; 2], [0; 2], [0; 2]);
     let mut seconds = 0.0;
     let mut stages = [0.0; 7];

@@ -206,7 +206,8 @@ fn fit_region(region: &[u32], w: usize, mag: &[f32]) -> Option<GradientSegment> 
         across += mag[i] as f64 * d * d;
     }
     let spread = (across / sw).sqrt();
-    if !(t1 - t0 > 4.0 * spread.max(0.5)) {
+    // About as wide as long (or a degenerate fit): no segment.
+    if !spread.is_finite() || t1 - t0 <= 4.0 * spread.max(0.5) {
         return None;
     }
     Some(GradientSegment {
