@@ -83,7 +83,9 @@ fn transdec_frames_analyse_cleanly_and_find_gate_posts() {
     let labelled_rate = labelled as f64 / ann.len() as f64;
     eprintln!("transdec-dev: {} frames, gate posts with a near-vertical line: {posts_hit}/{posts} ({:.1}%), frames with a reference edge: {guided} ({:.1}%), frames with a (false) label box: {labelled} ({:.1}%)", ann.len(), 100.0 * hit_rate, 100.0 * guided_rate, 100.0 * labelled_rate);
     assert!(posts > 50);
-    assert!(hit_rate >= 0.5, "post hit rate {hit_rate}");
+    // 88.9% (168 of 189) before departure 53, 92.1% (174) with it (half
+    // B, held out from its tuning: 93.3%; `examples/real_eval.rs`).
+    assert!(hit_rate >= 0.9, "post hit rate {hit_rate}");
     // Measured 12.0% when set: 28 frames, mostly white bin covers and
     // target boards (15.8% for the previous round's text boxes, 21.4%
     // before plates had to be level rectangles).
@@ -140,18 +142,23 @@ fn york_urban_photographs_analyse_cleanly() {
         errors.len(),
         gt.len()
     );
-    // Regression gates: 48 of 51 found before departure 48, 50 with it.
+    // Regression gates: 48 of 51 found before departure 48, 50 with it,
+    // 51 with the gradient segments (departure 52).
     assert!(
-        10 * errors.len() >= 9 * gt.len(),
+        errors.len() + 1 >= gt.len(),
         "VP found in only {} images",
         errors.len()
     );
     // 1.68 deg when set (the spherical estimator), 2.09 after the line
     // mask kept beams, 1.59 with the point refined on the strongest 64
     // vertical Hough lines, each fitted to its edge, 1.29 with frame-sized
-    // mask blobs kept visible (departure 48).
+    // mask blobs kept visible (departure 48), 0.59 on the gradient
+    // segments (departure 52; half B, held out from its tuning, 0.57:
+    // `examples/real_eval.rs`).
     assert!(
-        median <= 1.5,
-        "median vertical VP error {median:.2} deg > 1.5"
+        median <= 0.8,
+        "median vertical VP error {median:.2} deg > 0.8"
     );
+    // 3.31 deg before departure 52, 1.19 with it.
+    assert!(p75 <= 1.6, "75th percentile {p75:.2} deg > 1.6");
 }

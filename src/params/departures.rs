@@ -121,6 +121,14 @@ departures! {
     /// rotation: the frame says search; on video a new reference must
     /// persist before guidance resumes.
     ReferenceConfidence = "reference-confidence", numbers "51", test "stages::confidence::tests::seabed_texture_is_not_sure_a_module_edge_is";
+    /// The vertical vanishing point is found on straight segments of the
+    /// grey image's gradient, fitted across each edge's profile and not
+    /// hidden by the interference mask, not on the merged Hough lines.
+    GradientVanishingPoint = "gradient-vp", numbers "52", test "stages::vanishing::tests::gradient_segments_fix_a_facades_vertical_to_a_tenth_of_a_degree";
+    /// Steep Hough lines beyond the line cap are kept up to their own
+    /// minimum: a textured surface's level lines crowded out posts and
+    /// side edges.
+    SteepLines = "steep-lines", numbers "53", test "stages::hough::tests::steep_lines_beyond_the_cap_are_kept_to_their_own_minimum";
 }
 
 /// The set of departures in force.

@@ -96,6 +96,10 @@ param_group! {
         hough_votes: f64 = 60.0, Check::Positive, Scaling::Length, "votes";
         /// At most this many Hough lines (strongest first) are merged.
         hough_max_lines: usize = 400, Check::AtLeast(1.0), Scaling::Fixed, "lines";
+        /// Beyond --hough-max-lines, steep lines (normal within 45 degrees
+        /// of the x axis) are kept until this many steep lines are kept
+        /// (departure steep-lines).
+        hough_min_steep_lines: usize = 100, Check::NonNegative, Scaling::Fixed, "lines";
         /// Duplicate lines: largest normal-angle difference, radians.
         merge_theta_rad: f64 = 0.25, Check::NonNegative, Scaling::Fixed, "rad";
         /// Duplicate lines: largest rho difference, px.
@@ -106,6 +110,14 @@ param_group! {
         /// Refinement: a visible gap in the edge run longer than this ends
         /// the line's extent.
         refine_gap_px: f64 = 25.0, Check::Positive, Scaling::Length, "px";
+        /// Vertical vanishing point (departure gradient-vp): least gradient
+        /// of a segment's pixels, 3x3 Sobel units (8 per grey level per px).
+        vp_gradient: f64 = 40.0, Check::Positive, Scaling::Fixed, "level";
+        /// Vertical vanishing point: shortest gradient segment, px.
+        vp_segment_px: f64 = 30.0, Check::Positive, Scaling::Length, "px";
+        /// Vertical vanishing point: at most this many gradient segments,
+        /// the longest.
+        vp_max_segments: usize = 256, Check::AtLeast(2.0), Scaling::Fixed, "segments";
     }
 }
 
@@ -314,9 +326,15 @@ impl Params {
             },
             lines: LineSizes {
                 hough_votes: size.length(l.hough_votes),
+                hough_min_steep: if on(Departure::SteepLines) {
+                    l.hough_min_steep_lines
+                } else {
+                    0
+                },
                 merge_rho: l.merge_rho_px * k,
                 refine_tolerance: (l.refine_tolerance_px * k).max(MIN_REFINE_TOLERANCE_PX),
                 refine_gap: (l.refine_gap_px * k).max(MIN_REFINE_GAP_PX),
+                vp_segment: (l.vp_segment_px * k).max(MIN_VP_SEGMENT_PX),
             },
             labels: LabelSizes {
                 close: size.odd(lb.label_close_px),
@@ -341,6 +359,9 @@ const MIN_REFINE_TOLERANCE_PX: f64 = 1.5;
 /// Nor its largest gap below this: a gap of a few pixels is compression or
 /// a grain speck, not the end of an edge.
 const MIN_REFINE_GAP_PX: f64 = 4.0;
+/// Nor the shortest vanishing-point segment below this, px: shorter
+/// regions of one gradient direction are texture and corners.
+const MIN_VP_SEGMENT_PX: f64 = 10.0;
 /// Nor the smallest mask blob below this area, px.
 const MIN_BLOB_PX: f64 = 4.0;
 
@@ -404,9 +425,13 @@ pub struct EdgeSizes {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LineSizes {
     pub hough_votes: i32,
+    /// 0 when the `steep-lines` departure is off.
+    pub hough_min_steep: usize,
     pub merge_rho: f64,
     pub refine_tolerance: f64,
     pub refine_gap: f64,
+    /// The shortest gradient segment of the vertical vanishing point.
+    pub vp_segment: f64,
 }
 
 #[derive(Clone, Debug, PartialEq)]
