@@ -103,6 +103,10 @@ departures! {
     /// The box is the plate found around its text (with its margin; loose
     /// words absorbed), not the text blob.
     PlateBox = "plate-box", numbers "22, 30, 49", test "stages::labels::tests::turned_plates_are_level_rectangles_patches_and_posts_are_not";
+    /// Plates are also found from their own outline (a bright quadrilateral
+    /// against the surface, rectified and confirmed by a row of dark text):
+    /// the whole plate, whatever its colour, turn or perspective.
+    PlateOutline = "plate-outline", numbers "51", test "stages::labels::tests::turned_white_plate_is_boxed_edge_to_edge";
     /// Text is a row of separate letters; a dark bar or pipe is one or two
     /// long strokes.
     Letters = "letters", numbers "22", test "stages::labels::tests::turned_plates_are_level_rectangles_patches_and_posts_are_not";

@@ -8,6 +8,8 @@
 //! This stage must not use the line-extraction mask, which erases exactly
 //! those plates; it masks only overlay text and the frame border.
 
+mod outline;
+
 use super::preprocess::Preprocessed;
 use crate::imaging::border::drop_isolated_pixels;
 use crate::imaging::components::{components, Component};
@@ -117,6 +119,19 @@ pub fn detect_labels(
     cfg: LabelConfig,
 ) -> Result<Vec<LabelBox>> {
     let grey_model = shadow_model(pre, cfg.sizes, Reading::GreyMinusV)?;
+    let outlined = if cfg.on(Departure::PlateOutline) {
+        let frame_area = (pre.width as f64) * (pre.height as f64);
+        outline::outline_plates(&outline::OutlineInput {
+            pre,
+            keep: keep_mask,
+            closed: &grey_model.0,
+            close: cfg.sizes.close,
+            min_area: cfg.params.label_min_area * frame_area,
+            max_area: cfg.params.label_max_area * frame_area,
+        })?
+    } else {
+        Vec::new()
+    };
     let mut boxes = labels_of(pre, keep_mask, cfg, Reading::GreyMinusV, &grey_model, None)?;
     if cfg.on(Departure::CastProofInk) {
         let v_model = shadow_model(pre, cfg.sizes, Reading::BlackHatV)?;
@@ -133,6 +148,13 @@ pub fn detect_labels(
                 boxes.push(extra);
             }
         }
+        boxes.sort_by_key(|b| (b.y, b.x));
+    }
+    if !outlined.is_empty() {
+        // A plate found by its outline replaces what the text search
+        // found on it.
+        boxes.retain(|b| !outlined.iter().any(|p| overlaps(b, p)));
+        boxes.extend(outlined);
         boxes.sort_by_key(|b| (b.y, b.x));
     }
     Ok(boxes)

@@ -9,7 +9,7 @@ use crate::geometry::Camera;
 use anyhow::Result;
 use noise::Rng;
 use opencv::core::Mat;
-use render::{Clutter, Environment, Face, LabelPlate, Module, Pose, Truth};
+use render::{Clutter, Environment, Face, LabelPlate, Module, PlateLook, Pose, Rgb, Truth};
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -79,10 +79,30 @@ pub struct Clip {
 
 const WORDS: [&str; 8] = ["V-", "XV ", "HV-", "PV", "CV-", "BV ", "ESD ", "MV-"];
 
-fn label_text(rng: &mut Rng) -> String {
+/// The text plates carried before plates had their own stream; still
+/// drawn from the module's stream so that its later draws stay as they were.
+fn old_label_text(rng: &mut Rng) -> String {
     let n = (rng.unit() * 900.0) as u32 + 10;
     let suffix = if rng.unit() < 0.3 { "A" } else { "" };
     format!("{}{n}{suffix}", rng.pick(&WORDS))
+}
+
+/// Tag letters of a plate's text.
+const TAGS: [&str; 14] = [
+    "V", "XV", "HV", "PV", "CV", "BV", "MV", "FV", "LV", "SV", "ESD", "A", "B", "P",
+];
+
+/// A plate's text, 2-6 characters: letters, then `-`, a space or nothing,
+/// then one to three digits (`HV-07`, `PV 01`, `XV21`, `A7`).
+fn label_text(rng: &mut Rng) -> String {
+    let tag = *rng.pick(&TAGS);
+    let sep = *rng.pick(&["-", " ", "", "-"]);
+    let room = 6 - tag.len() - sep.len();
+    let digits = 1 + (rng.unit() * room.min(3) as f64) as usize;
+    let number: String = (0..digits)
+        .map(|_| char::from(b'0' + (rng.unit() * 10.0) as u8))
+        .collect();
+    format!("{tag}{sep}{number}")
 }
 
 /// A keep-out rectangle on the top plate, (a0, b0, a1, b1): labels and
@@ -132,7 +152,13 @@ pub fn random_module(rng: &mut Rng) -> Result<Module> {
 
 /// One to three label plates on the top plate, inside the beams, at least
 /// 0.12 m apart (four tries per label; a label that would overlap one
-/// already placed is dropped). Yellow on six in ten, else white.
+/// already placed is dropped). Yellow on six in ten, else white, from the
+/// module's stream; then each plate's own look ([`plate_look`]).
+///
+/// The module's stream draws what it always drew (place, size, colour,
+/// text), so a seed's module, valves and clutter are what they were; the
+/// plate's turn, size within its place, colour variant, text, font,
+/// margin and wear come from a stream seeded by its place.
 fn random_labels(
     rng: &mut Rng,
     [w, d]: [f64; 2],
@@ -170,16 +196,90 @@ fn random_labels(
             let v = rng.range(0.82, 0.95);
             [v, v, v * 0.98]
         };
-        labels.push(LabelPlate::new(
-            a0,
-            a0 + lw,
-            b0,
-            b0 + lh,
-            &label_text(rng),
-            bg,
-        )?);
+        // The module stream's text, drawn as before; the plate's own is
+        // [`label_text`]'s from the plate's stream.
+        let _ = old_label_text(rng);
+        let seed = [lw, lh, a0, b0]
+            .iter()
+            .fold(0x91A7_E5u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x100_0000_01B3));
+        let mut own = Rng::new(seed);
+        labels.push(random_plate(&mut own, r, bg)?);
     }
     Ok(labels)
+}
+
+/// A plate within the place `(a0, b0, a1, b1)` (its keep-out box, less a
+/// little), from its own stream: turn (up to 40 deg either way), length
+/// over width (1.8-4), size (60-100% of the largest that fits turned),
+/// where in the place, colour, text and look ([`plate_look`]).
+fn random_plate(rng: &mut Rng, place: Taken, bg: Rgb) -> Result<LabelPlate> {
+    let yaw = rng.range(-40.0f64, 40.0).to_radians();
+    let k = rng.range(1.8, 4.0);
+    let (pw, ph) = (place.2 - place.0 - 0.04, place.3 - place.1 - 0.04);
+    let (c, s) = (yaw.cos().abs(), yaw.sin().abs());
+    let largest = (pw / (c + s / k)).min(ph / (s + c / k)).min(1.1);
+    let length = largest * rng.range(0.6, 1.0);
+    let size = [length, length / k];
+    let (ex, ey) = (
+        size[0] * c + size[1] * s,
+        size[0] * s + size[1] * c,
+    );
+    let centre = [
+        rng.range(place.0 + 0.02 + ex / 2.0, place.2 - 0.02 - ex / 2.0),
+        rng.range(place.1 + 0.02 + ey / 2.0, place.3 - 0.02 - ey / 2.0),
+    ];
+    let look = plate_look(rng, bg);
+    let text = label_text(rng);
+    LabelPlate::turned(centre, size, yaw, &text, &look)
+}
+
+/// A plate's look: its colour (the module stream's yellow or white on
+/// three in four, else orange or light grey), Hershey face, stroke weight,
+/// margin (10-40%), dust (on half the plates), scratches and fade.
+fn plate_look(rng: &mut Rng, bg: Rgb) -> PlateLook {
+    let background = match (rng.unit() * 8.0) as u32 {
+        0 => [
+            rng.range(0.05, 0.15),
+            rng.range(0.42, 0.58),
+            rng.range(0.88, 0.98),
+        ],
+        1 => {
+            let v = rng.range(0.58, 0.75);
+            [v * 1.02, v, v * 0.97]
+        }
+        _ => bg,
+    };
+    const FONTS: [i32; 5] = [
+        opencv::imgproc::FONT_HERSHEY_SIMPLEX,
+        opencv::imgproc::FONT_HERSHEY_DUPLEX,
+        opencv::imgproc::FONT_HERSHEY_COMPLEX,
+        opencv::imgproc::FONT_HERSHEY_TRIPLEX,
+        opencv::imgproc::FONT_HERSHEY_PLAIN,
+    ];
+    let font = *rng.pick(&FONTS);
+    let weight = rng.range(1.6, 3.4);
+    let margin = rng.range(0.1, 0.4);
+    let dust = if rng.unit() < 0.5 {
+        rng.range(0.1, 0.45)
+    } else {
+        0.0
+    };
+    let scratches = (rng.unit() * 4.0) as usize;
+    let fade = if rng.unit() < 0.4 {
+        rng.range(0.2, 0.7)
+    } else {
+        0.0
+    };
+    PlateLook {
+        background,
+        font,
+        weight,
+        margin,
+        dust,
+        scratches,
+        fade,
+        seed: rng.next_u64(),
+    }
 }
 
 /// Up to four valve handles `(a, b, radius)` on the top plate, clear of

@@ -29,72 +29,182 @@ const LABEL_INK_GREY: f64 = 18.0;
 /// 4-6 levels is at best a shape, at 7 a dim but legible word.
 pub const VISIBLE_TEXT_CONTRAST: f64 = 6.0;
 
-/// A text plate lying on the top surface.
+/// How a label plate looks, drawn by `synth` from the plate's own stream
+/// (see `synth::random_labels`): colour, font, margin and wear.
+#[derive(Clone, Debug)]
+pub struct PlateLook {
+    /// Plate colour, BGR albedo.
+    pub background: Rgb,
+    /// Hershey face (`imgproc::FONT_HERSHEY_*`).
+    pub font: i32,
+    /// Stroke thickness per unit of font scale.
+    pub weight: f64,
+    /// Share of the plate left free of text in its tighter direction
+    /// (0.1-0.4): the margin around the text.
+    pub margin: f64,
+    /// Share of the plate under dust patches (0: clean).
+    pub dust: f64,
+    /// Thin scratches across the plate.
+    pub scratches: usize,
+    /// How far the text fades towards the plate's right end (0: not at
+    /// all, 1: to the plate's colour).
+    pub fade: f64,
+    pub seed: u64,
+}
+
+impl PlateLook {
+    /// A clean plate of `background` in the renderer's first font.
+    pub fn plain(background: Rgb) -> PlateLook {
+        PlateLook {
+            background,
+            font: imgproc::FONT_HERSHEY_SIMPLEX,
+            weight: 2.6,
+            margin: 0.2,
+            dust: 0.0,
+            scratches: 0,
+            fade: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// Dust on plates: the top plate's sediment colour (BGR albedo).
+const DUST: Rgb = [0.42, 0.55, 0.58];
+
+/// A text plate lying on the top surface, turned about the vertical by
+/// `yaw` (rad, counter-clockwise seen from above).
 #[derive(Clone)]
 pub struct LabelPlate {
-    pub a0: f64,
-    pub a1: f64,
-    pub b0: f64,
-    pub b1: f64,
-    /// BGR texture; row 0 is the plate's far edge (b1).
+    /// Centre (a, b) on the top surface, m.
+    pub centre: [f64; 2],
+    /// Half the plate's length (along its text) and width, m.
+    pub half: [f64; 2],
+    pub yaw: f64,
+    pub text: String,
+    /// The plate's colour and its ink's at the plate's centre (albedo, BGR),
+    /// for the truth's text contrast.
+    pub background: Rgb,
+    pub ink: Rgb,
+    /// BGR texture; row 0 is the plate's far edge (+half[1]).
     pub texture: Vec<[u8; 3]>,
     pub tex_w: usize,
     pub tex_h: usize,
 }
 
 impl LabelPlate {
+    /// A level plate spanning a in [a0, a1], b in [b0, b1].
     pub fn new(a0: f64, a1: f64, b0: f64, b1: f64, text: &str, background: Rgb) -> Result<Self> {
-        let (tw, th) = (((a1 - a0) * 400.0) as i32, ((b1 - b0) * 400.0) as i32);
-        let bg = Scalar::new(
-            background[0] * 255.0,
-            background[1] * 255.0,
-            background[2] * 255.0,
+        LabelPlate::turned(
+            [0.5 * (a0 + a1), 0.5 * (b0 + b1)],
+            [a1 - a0, b1 - b0],
             0.0,
-        );
-        let mut m = Mat::new_rows_cols_with_default(th.max(8), tw.max(8), core::CV_8UC3, bg)?;
-        let font = imgproc::FONT_HERSHEY_SIMPLEX;
+            text,
+            &PlateLook::plain(background),
+        )
+    }
+
+    /// A plate of `size` (length, width; m) at `centre`, turned by `yaw`.
+    pub fn turned(
+        centre: [f64; 2],
+        size: [f64; 2],
+        yaw: f64,
+        text: &str,
+        look: &PlateLook,
+    ) -> Result<Self> {
+        let (tw, th) = ((size[0] * 400.0) as i32, (size[1] * 400.0) as i32);
+        let (tw, th) = (tw.max(8), th.max(8));
+        let background = look.background;
+        let font = look.font;
         let mut base = 0;
         let probe = imgproc::get_text_size(text, font, 1.0, 2, &mut base)?;
-        let scale =
-            (0.8 * tw as f64 / probe.width as f64).min(0.62 * th as f64 / probe.height as f64);
-        let thick = ((scale * 2.6).round() as i32).max(1);
-        let size = imgproc::get_text_size(text, font, scale, thick, &mut base)?;
-        let org = CvPoint::new((tw - size.width) / 2, (th + size.height) / 2);
+        let free = 1.0 - look.margin;
+        let font_scale = (free * tw as f64 / probe.width as f64)
+            .min(0.8 * free * th as f64 / (probe.height + base) as f64);
+        let thick = ((font_scale * look.weight).round() as i32).max(1);
+        let size_px = imgproc::get_text_size(text, font, font_scale, thick, &mut base)?;
+        let org = CvPoint::new((tw - size_px.width) / 2, (th + size_px.height) / 2);
+        // The text on its own layer (255 = ink), faded and dusted below.
+        let mut layer = Mat::new_rows_cols_with_default(th, tw, core::CV_8UC1, Scalar::all(0.0))?;
         imgproc::put_text(
-            &mut m,
+            &mut layer,
             text,
             org,
             font,
-            scale,
-            Scalar::all(LABEL_INK_GREY),
+            font_scale,
+            Scalar::all(255.0),
             thick,
             imgproc::LINE_AA,
             false,
         )?;
+        let ink_albedo = LABEL_INK_GREY / 255.0;
+        let fade_at = |x: f64| look.fade * (x / tw as f64);
         let mut texture = Vec::with_capacity((tw * th) as usize);
-        for y in 0..m.rows() {
-            for px in m.at_row::<Vec3b>(y)? {
-                texture.push([px[0], px[1], px[2]]);
+        let mut rng = Rng::new(look.seed ^ 0x5C2A);
+        let scratches: Vec<(f64, f64, f64, f64, f64)> = (0..look.scratches)
+            .map(|_| {
+                let (x0, y0) = (rng.range(0.0, tw as f64), rng.range(0.0, th as f64));
+                let ang = rng.range(0.0, std::f64::consts::PI);
+                let len = rng.range(0.2, 0.7) * tw as f64;
+                let shade = if rng.unit() < 0.5 { 0.75 } else { 1.15 };
+                (x0, y0, ang, len, shade)
+            })
+            .collect();
+        for y in 0..th {
+            let row = layer.at_row::<u8>(y)?;
+            for (x, k) in row.iter().enumerate() {
+                let (xf, yf) = (x as f64, y as f64);
+                let ink = mix([ink_albedo; 3], background, fade_at(xf));
+                let mut col = mix(background, ink, *k as f64 / 255.0);
+                for &(x0, y0, ang, len, shade) in &scratches {
+                    let (dx, dy) = (xf - x0, yf - y0);
+                    let along = dx * ang.cos() + dy * ang.sin();
+                    let across = -dx * ang.sin() + dy * ang.cos();
+                    if along.abs() < 0.5 * len && across.abs() < 1.0 {
+                        col = scale(col, shade);
+                    }
+                }
+                if look.dust > 0.0 {
+                    let n = fbm(xf / 60.0, yf / 60.0, look.seed ^ 0xD057);
+                    if n < look.dust {
+                        let k = ((look.dust - n) * 5.0).min(0.85);
+                        col = mix(col, DUST, k);
+                    }
+                }
+                texture.push(col.map(|c| (c * 255.0).clamp(0.0, 255.0) as u8));
             }
         }
         Ok(LabelPlate {
-            a0,
-            a1,
-            b0,
-            b1,
-            tex_w: m.cols() as usize,
-            tex_h: m.rows() as usize,
+            centre,
+            half: [0.5 * size[0], 0.5 * size[1]],
+            yaw,
+            text: text.to_string(),
+            background,
+            ink: mix([ink_albedo; 3], background, fade_at(0.5 * tw as f64)),
+            tex_w: tw as usize,
+            tex_h: th as usize,
             texture,
         })
     }
 
+    /// The plate's four corners on the top surface (a, b).
+    pub fn corners(&self) -> [(f64, f64); 4] {
+        let (c, s) = (self.yaw.cos(), self.yaw.sin());
+        let [hu, hv] = self.half;
+        [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)]
+            .map(|(u, v)| (self.centre[0] + u * c - v * s, self.centre[1] + u * s + v * c))
+    }
+
     fn sample(&self, a: f64, b: f64) -> Option<Rgb> {
-        if a < self.a0 || a > self.a1 || b < self.b0 || b > self.b1 {
+        let (da, db) = (a - self.centre[0], b - self.centre[1]);
+        let (c, s) = (self.yaw.cos(), self.yaw.sin());
+        let (u, v) = (da * c + db * s, -da * s + db * c);
+        let [hu, hv] = self.half;
+        if u.abs() > hu || v.abs() > hv {
             return None;
         }
-        let u = ((a - self.a0) / (self.a1 - self.a0) * (self.tex_w - 1) as f64) as usize;
-        let v = ((self.b1 - b) / (self.b1 - self.b0) * (self.tex_h - 1) as f64) as usize;
-        let p = self.texture[v.min(self.tex_h - 1) * self.tex_w + u.min(self.tex_w - 1)];
+        let x = ((u + hu) / (2.0 * hu) * (self.tex_w - 1) as f64) as usize;
+        let y = ((hv - v) / (2.0 * hv) * (self.tex_h - 1) as f64) as usize;
+        let p = self.texture[y.min(self.tex_h - 1) * self.tex_w + x.min(self.tex_w - 1)];
         Some([
             p[0] as f64 / 255.0,
             p[1] as f64 / 255.0,
@@ -171,17 +281,25 @@ pub struct Pose {
     pub camera_height_m: f64,
 }
 
+/// A label plate in the truth: its whole plate's box `[x, y, w, h]`
+/// (the projected corners' bounding box, clipped to the frame) and text.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TruthLabel {
+    pub bbox: [i32; 4],
+    pub text: String,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Truth {
     pub psi_deg: f64,
     pub lateral_m: f64,
     pub structure_visible: bool,
-    pub labels: Vec<[i32; 4]>,
+    pub labels: Vec<TruthLabel>,
     /// Labels in the frame whose text is too faint to see (below
     /// [`VISIBLE_TEXT_CONTRAST`]) or hidden under the overlay text (see
     /// [`HIDDEN_UNDER_OVERLAY`]): scored by `eval` as neither hits nor
     /// misses, and a detection of one is not a false label.
-    pub faint_labels: Vec<[i32; 4]>,
+    pub faint_labels: Vec<TruthLabel>,
     /// Which side the truth refers to: of the camera-facing sides whose top
     /// edge shows, the one whose edge is closest to the image horizontal (docs/format.md).
     pub side: &'static str,
@@ -790,11 +908,7 @@ pub const HIDDEN_UNDER_OVERLAY: f64 = 0.5;
 /// centre, as rendered before noise, blur and the codec: light fall-off,
 /// attenuation, backscatter and exposure (both ends clip) all shrink it.
 fn text_contrast(camera: &Camera, fr: &Frame, env: &Environment, plate: &LabelPlate) -> f64 {
-    let centre = [
-        0.5 * (plate.a0 + plate.a1),
-        0.5 * (plate.b0 + plate.b1),
-        0.0,
-    ];
+    let centre = [plate.centre[0], plate.centre[1], 0.0];
     let Some(pixel) = project(camera, fr, centre) else {
         return 0.0;
     };
@@ -811,11 +925,9 @@ fn text_contrast(camera: &Camera, fr: &Frame, env: &Environment, plate: &LabelPl
         normal: [0.0, 0.0, 1.0],
     };
     let axis = unit_ray(camera, Point::new(camera.cx, camera.cy));
-    // The texture's corner is background; the text is drawn at grey 18.
-    let bg = plate.texture[0].map(|c| c as f64 / 255.0);
-    let ink = [LABEL_INK_GREY / 255.0; 3];
+    // The plate's colour, and its text's at the centre (faded text is lighter).
     let shade = |albedo: Rgb| grey_of(to_pixel(env, lit.radiance(env, axis, albedo)));
-    shade(bg) - shade(ink)
+    shade(plate.background) - shade(plate.ink)
 }
 
 fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {
@@ -844,8 +956,17 @@ fn ground_truth(
     }
     for plate in &m.labels {
         match label_truth(camera, fr, env, &overlay, plate) {
-            Some((bbox, true)) => truth.labels.push(bbox),
-            Some((bbox, false)) => truth.faint_labels.push(bbox),
+            Some((bbox, visible)) => {
+                let label = TruthLabel {
+                    bbox,
+                    text: plate.text.clone(),
+                };
+                if visible {
+                    truth.labels.push(label);
+                } else {
+                    truth.faint_labels.push(label);
+                }
+            }
             None => {}
         }
     }
@@ -988,12 +1109,7 @@ fn label_truth(
     overlay: &[OverlayLine],
     plate: &LabelPlate,
 ) -> Option<([i32; 4], bool)> {
-    let corners = [
-        (plate.a0, plate.b0),
-        (plate.a1, plate.b0),
-        (plate.a1, plate.b1),
-        (plate.a0, plate.b1),
-    ];
+    let corners = plate.corners();
     let pts: Option<Vec<Point>> = corners
         .iter()
         .map(|(a, b)| project(camera, fr, [*a, *b, 0.0]))
@@ -1035,7 +1151,7 @@ mod tests {
         env.backscatter = [0.0; 3];
         env.exposure = 1.0;
         env.overlay = None;
-        let (ca, cb) = (0.5 * (plate.a0 + plate.a1), 0.5 * (plate.b0 + plate.b1));
+        let [ca, cb] = plate.centre;
         let pose = pose_from(ca, cb - 2.0, 0.0, 2.0);
         let camera = Camera::from_hfov(320, 180, 60.0, 45.0);
         render(&camera, 60.0, 45.0, &pose, Some(&module), &env)

@@ -1,0 +1,373 @@
+//! Plates found from their own outline (departure `plate-outline`): a
+//! plate is a bright, compact quadrilateral against the surface around it,
+//! whatever its colour, turn or perspective, and it carries dark text.
+//!
+//! The closing of the grey image (text strokes filled), opened with the
+//! same kernel (marine snow removed), is cut at a ladder of levels
+//! ([`levels`]); each level's external contours that are plate-sized,
+//! convex and close to a quadrilateral are candidates. Each candidate is
+//! rectified through the homography of its quadrilateral (turn and
+//! perspective undone) and confirmed by what a plate shows there: it
+//! stands above the ring of surface around it, and inside it a row of
+//! separate dark strokes, clear of the plate's edges, much darker than
+//! the plate ([`read_patch`]). The box is the outline's: the whole plate.
+//! Levels run from dark to bright, so a plate's first confirmed outline
+//! is its widest; outlines within it at brighter levels are skipped.
+
+use super::LabelBox;
+use crate::imaging::components::components;
+use crate::imaging::histogram::quantile_of;
+use crate::stages::preprocess::Preprocessed;
+use anyhow::Result;
+use opencv::core::{self, Mat, Point, Point2f, Rect, Scalar, Size, Vector};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// What the outline search is given.
+pub(super) struct OutlineInput<'a> {
+    pub pre: &'a Preprocessed,
+    pub keep: &'a Mat,
+    /// The grey image's closing (the shadow model's).
+    pub closed: &'a Mat,
+    /// The closing kernel, px.
+    pub close: i32,
+    /// Plate box area limits, px.
+    pub min_area: f64,
+    pub max_area: f64,
+}
+
+/// Darkest level cut: below it a plate is noise on black.
+const FIRST_LEVEL: f64 = 14.0;
+
+/// Ratio between successive levels: a plate whose light is at least
+/// 1.3 times its surface's has a level strictly between the two.
+const LEVEL_STEP: f64 = 1.15;
+
+/// Candidates rectified and read per frame, at most: the worst case's
+/// cost is bounded (a frame of texture has hundreds of blobs).
+const MAX_READS: usize = 48;
+
+/// Least share of its smallest turned rectangle a plate's outline fills:
+/// a rectangle seen in perspective is a trapezoid (0.8 and more at the
+/// views the tool is specified for).
+const MIN_RECT_FILL: f64 = 0.78;
+
+/// Least share of its convex hull the outline fills (snow, dust and
+/// codec nick its edges; ragged patches fill less).
+const MIN_SOLIDITY: f64 = 0.9;
+
+/// Longest over shortest side of the turned rectangle.
+const ASPECT: (f64, f64) = (1.15, 9.0);
+
+/// The ring of surface read around a plate, as a share of its short side
+/// (at least [`MIN_RING_PX`]).
+const RING: f64 = 0.35;
+const MIN_RING_PX: i32 = 3;
+
+/// Longest side of the rectified plate, px: larger plates are read
+/// downscaled.
+const MAX_PATCH: f64 = 160.0;
+
+/// The plate stands above its ring by at least this share of its light
+/// above the veil, and by [`MIN_PLATE_STEP`] grey levels.
+const PLATE_WEBER: f64 = 0.12;
+const MIN_PLATE_STEP: f64 = 4.0;
+
+/// Its text lies at least this share of the plate's light below it (above
+/// the veil), and [`MIN_INK_STEP`] grey levels.
+const INK_WEBER: f64 = 0.3;
+const MIN_INK_STEP: f64 = 8.0;
+
+/// Separate strokes a plate's text shows at least.
+const MIN_STROKES: usize = 2;
+
+/// Share of the plate's inside that its ink covers.
+const INK_SHARE: (f64, f64) = (0.015, 0.45);
+
+/// Where a frame's veil of backscatter starts (see the label stage's veil).
+const VEIL_BASE: f64 = 40.0;
+
+/// The plates of a frame found from their outline, widest first per plate.
+pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
+    let (w, h) = (input.closed.cols(), input.closed.rows());
+    let kernel = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(input.close, input.close),
+    )?;
+    let mut opened = Mat::default();
+    imgproc::morphology_ex_def(input.closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
+    let mut kept = Mat::default();
+    core::bitwise_and_def(&opened, input.keep, &mut kept)?;
+    let hist = input.pre.gray_histogram()?;
+    let veil = (quantile_of(hist, input.pre.gray.total() as u64, 0.01) - VEIL_BASE).max(0.0);
+    let top = quantile_of(hist, input.pre.gray.total() as u64, 0.999);
+    // Where the rectified patches lie inside the frame.
+    let ones = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(255.0))?;
+    let mut found: Vec<(Rect, LabelBox)> = Vec::new();
+    let mut reads = 0;
+    for level in levels(top) {
+        let mut bin = Mat::default();
+        imgproc::threshold(&kept, &mut bin, level, 255.0, imgproc::THRESH_BINARY)?;
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours_def(
+            &bin,
+            &mut contours,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_SIMPLE,
+        )?;
+        // Strongest first: the largest outlines of this level.
+        let mut cands: Vec<(f64, Rect, Vector<Point>)> = Vec::new();
+        for c in contours.iter() {
+            let r = imgproc::bounding_rect(&c)?;
+            let box_area = (r.width as f64) * (r.height as f64);
+            if box_area < input.min_area || box_area > input.max_area || c.len() < 4 {
+                continue;
+            }
+            if found.iter().any(|(p, _)| inside(r, *p)) {
+                continue;
+            }
+            let area = imgproc::contour_area_def(&c)?;
+            cands.push((area, r, c));
+        }
+        cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (area, r, c) in cands {
+            if reads >= MAX_READS {
+                break;
+            }
+            if found.iter().any(|(p, _)| inside(r, *p)) {
+                continue;
+            }
+            let Some(quad) = plate_quad(&c, area, r, (w, h))? else {
+                continue;
+            };
+            reads += 1;
+            if let Some(ink) = read_patch(&input.pre.gray, &ones, &quad, veil)? {
+                found.push((r, LabelBox::of(r, ink)));
+            }
+        }
+    }
+    Ok(found.into_iter().map(|(_, b)| b).collect())
+}
+
+/// The ladder of levels from [`FIRST_LEVEL`] up to the frame's brightest
+/// (its 99.9th percentile grey), [`LEVEL_STEP`] apart.
+fn levels(top: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut l = FIRST_LEVEL;
+    while l < top.min(250.0) {
+        out.push(l);
+        l *= LEVEL_STEP;
+    }
+    out
+}
+
+/// Whether `r` lies mostly (three quarters of its area) within `p`: an
+/// outline of a plate already found, cut at a brighter level.
+fn inside(r: Rect, p: Rect) -> bool {
+    let i = r & p;
+    let a = (r.width as f64) * (r.height as f64);
+    a > 0.0 && (i.width as f64) * (i.height as f64) >= 0.75 * a
+}
+
+/// The plate's quadrilateral (corners in order round it) where the
+/// outline `c` is plate-shaped: convex, filling its turned rectangle,
+/// elongated within [`ASPECT`]. A plate cut by the frame keeps the cut
+/// part's turned rectangle.
+fn plate_quad(
+    c: &Vector<Point>,
+    area: f64,
+    r: Rect,
+    (w, h): (i32, i32),
+) -> Result<Option<[Point2f; 4]>> {
+    let rect = imgproc::min_area_rect(c)?;
+    let (rw, rh) = (rect.size.width as f64, rect.size.height as f64);
+    if rw.min(rh) < 4.0 {
+        return Ok(None);
+    }
+    let aspect = rw.max(rh) / rw.min(rh);
+    if aspect < ASPECT.0 || aspect > ASPECT.1 || area < MIN_RECT_FILL * rw * rh {
+        return Ok(None);
+    }
+    let mut hull: Vector<Point> = Vector::new();
+    imgproc::convex_hull(c, &mut hull, false, true)?;
+    let hull_area = imgproc::contour_area_def(&hull)?;
+    if hull_area <= 0.0 || area < MIN_SOLIDITY * hull_area {
+        return Ok(None);
+    }
+    // Four corners of the hull where it has them (perspective: a
+    // trapezoid); else, and for a plate cut by the frame, the turned
+    // rectangle's.
+    let cut = r.x <= 3 || r.y <= 3 || r.x + r.width >= w - 3 || r.y + r.height >= h - 3;
+    let perimeter = imgproc::arc_length(&hull, true)?;
+    let mut approx: Vector<Point> = Vector::new();
+    imgproc::approx_poly_dp(&hull, &mut approx, 0.04 * perimeter, true)?;
+    let mut quad = [Point2f::default(); 4];
+    if approx.len() == 4 && !cut {
+        for (q, p) in quad.iter_mut().zip(approx.iter()) {
+            *q = Point2f::new(p.x as f32, p.y as f32);
+        }
+        let quad_area = imgproc::contour_area_def(&approx)?;
+        if quad_area < 0.9 * hull_area {
+            rect.points(&mut quad)?;
+        }
+    } else {
+        rect.points(&mut quad)?;
+    }
+    Ok(Some(quad))
+}
+
+/// Reads the plate `quad` on the grey image: rectified with a ring of
+/// surface around it, it must stand above the ring and carry a row of dark
+/// strokes. Returns the share of the plate its ink covers, or `None`.
+fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<Option<f64>> {
+    // Long side first: corners 0-1 along the plate's length.
+    let d = |a: Point2f, b: Point2f| ((a.x - b.x) as f64).hypot((a.y - b.y) as f64);
+    let (s01, s12) = (
+        0.5 * (d(quad[0], quad[1]) + d(quad[2], quad[3])),
+        0.5 * (d(quad[1], quad[2]) + d(quad[3], quad[0])),
+    );
+    let q = if s01 >= s12 {
+        *quad
+    } else {
+        [quad[1], quad[2], quad[3], quad[0]]
+    };
+    let (long, short) = (s01.max(s12), s01.min(s12));
+    let k = (MAX_PATCH / long).min(1.0);
+    let (pw, ph) = (
+        (long * k).round().max(8.0) as i32,
+        (short * k).round().max(4.0) as i32,
+    );
+    let ring = ((RING * ph as f64).round() as i32).max(MIN_RING_PX);
+    let (tw, th) = (pw + 2 * ring, ph + 2 * ring);
+    let (r0, r1) = (ring as f32, ring as f32);
+    let dst = Vector::<Point2f>::from_iter([
+        Point2f::new(r0, r1),
+        Point2f::new(r0 + pw as f32, r1),
+        Point2f::new(r0 + pw as f32, r1 + ph as f32),
+        Point2f::new(r0, r1 + ph as f32),
+    ]);
+    let src = Vector::<Point2f>::from_iter(q);
+    let m = imgproc::get_perspective_transform(&src, &dst, core::DECOMP_LU)?;
+    let mut patch = Mat::default();
+    imgproc::warp_perspective(
+        gray,
+        &mut patch,
+        &m,
+        Size::new(tw, th),
+        imgproc::INTER_LINEAR,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    // The valid part of the patch (inside the frame).
+    let mut valid = Mat::default();
+    imgproc::warp_perspective(
+        ones,
+        &mut valid,
+        &m,
+        Size::new(tw, th),
+        imgproc::INTER_NEAREST,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    let inner = Rect::new(ring, ring, pw, ph);
+    // The plate inset a little (its edge is blurred), and the ring.
+    let inset = ((0.08 * ph as f64).round() as i32).max(1);
+    let core_r = Rect::new(
+        ring + inset,
+        ring + inset,
+        (pw - 2 * inset).max(1),
+        (ph - 2 * inset).max(1),
+    );
+    let mut h_in = [0u64; 256];
+    let mut h_ring = [0u64; 256];
+    for y in 0..th {
+        let (row, ok) = (patch.at_row::<u8>(y)?, valid.at_row::<u8>(y)?);
+        for (x, (v, o)) in row.iter().zip(ok).enumerate() {
+            if *o == 0 {
+                continue;
+            }
+            let p = Point::new(x as i32, y);
+            if core_r.contains(p) {
+                h_in[*v as usize] += 1;
+            } else if !inner.contains(p) {
+                h_ring[*v as usize] += 1;
+            }
+        }
+    }
+    let (n_in, n_ring): (u64, u64) = (h_in.iter().sum(), h_ring.iter().sum());
+    if n_in < 32 || n_ring < 16 {
+        return Ok(None);
+    }
+    let plate = quantile_of(&h_in, n_in, 0.8);
+    let ink = quantile_of(&h_in, n_in, 0.01);
+    let surface = quantile_of(&h_ring, n_ring, 0.5);
+    let light = (plate - veil).max(1.0);
+    if plate - surface < MIN_PLATE_STEP.max(PLATE_WEBER * light) {
+        return Ok(None);
+    }
+    if plate - ink < MIN_INK_STEP.max(INK_WEBER * light) {
+        return Ok(None);
+    }
+    // Ink: below halfway between the plate and its darkest.
+    let cut = 0.5 * (plate + ink);
+    let sub = Mat::roi(&patch, core_r)?.try_clone()?;
+    let sub_valid = Mat::roi(&valid, core_r)?;
+    let mut dark = Mat::default();
+    imgproc::threshold(&sub, &mut dark, cut, 255.0, imgproc::THRESH_BINARY_INV)?;
+    let mut dark_valid = Mat::default();
+    core::bitwise_and_def(&dark, &sub_valid, &mut dark_valid)?;
+    let n_core = core::count_non_zero(&sub_valid)? as f64;
+    let inked = core::count_non_zero(&dark_valid)? as f64 / n_core.max(1.0);
+    if inked < INK_SHARE.0 || inked > INK_SHARE.1 {
+        return Ok(None);
+    }
+    Ok(text_row(&dark_valid)?.then_some(inked))
+}
+
+/// Whether the ink `dark` (the rectified plate's inside, long side along
+/// x) is a row of text: at least [`MIN_STROKES`] separate strokes of a
+/// letter's height, clear of the plate's ends, their centres on one
+/// line; either way along the plate (a squat plate may carry its text
+/// across).
+fn text_row(dark: &Mat) -> Result<bool> {
+    let parts = components(dark, 8, None)?;
+    let (w, h) = (dark.cols() as f64, dark.rows() as f64);
+    let strokes: Vec<(f64, f64, f64, f64)> = parts
+        .list
+        .iter()
+        .skip(1)
+        .filter(|c| c.area >= 4)
+        .map(|c| {
+            let r = c.rect();
+            (
+                r.x as f64 + 0.5 * r.width as f64,
+                r.y as f64 + 0.5 * r.height as f64,
+                r.width as f64,
+                r.height as f64,
+            )
+        })
+        .collect();
+    let along = |strokes: &[(f64, f64, f64, f64)], w: f64, h: f64| {
+        // Letters: taller than a fifth of the plate, not its whole width.
+        let letters: Vec<_> = strokes
+            .iter()
+            .filter(|s| s.3 >= 0.2 * h && s.3 <= 0.97 * h && s.2 <= 0.6 * w)
+            .collect();
+        if letters.len() < MIN_STROKES {
+            return false;
+        }
+        let mean_y = letters.iter().map(|s| s.1).sum::<f64>() / letters.len() as f64;
+        let on_line = letters
+            .iter()
+            .filter(|s| (s.1 - mean_y).abs() <= 0.25 * h)
+            .count();
+        let x0 = letters.iter().map(|s| s.0 - 0.5 * s.2).fold(f64::MAX, f64::min);
+        let x1 = letters.iter().map(|s| s.0 + 0.5 * s.2).fold(f64::MIN, f64::max);
+        on_line >= MIN_STROKES && x1 - x0 >= 0.2 * w && (mean_y - 0.5 * h).abs() <= 0.25 * h
+    };
+    if along(&strokes, w, h) {
+        return Ok(true);
+    }
+    let across: Vec<_> = strokes.iter().map(|s| (s.1, s.0, s.3, s.2)).collect();
+    Ok(along(&across, h, w))
+}
