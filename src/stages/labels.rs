@@ -1324,6 +1324,251 @@ mod tests {
         inter / ((b.w * b.h + t.width * t.height) as f64 - inter)
     }
 
+    /// A level plate of `size` centred at `centre` on a uniform surface,
+    /// with `text` centred on it, then the whole view warped by the
+    /// homography `h` (3x3, row-major). Returns the image and the warped
+    /// plate's bounding box (the truth's whole-plate box).
+    #[allow(clippy::too_many_arguments)]
+    fn warped_plate(
+        surface: Scalar,
+        colour: Scalar,
+        ink: Scalar,
+        centre: (i32, i32),
+        size: (i32, i32),
+        text: &str,
+        scale: f64,
+        h: [f64; 9],
+    ) -> (Mat, Rect) {
+        let plate = Rect::new(
+            centre.0 - size.0 / 2,
+            centre.1 - size.1 / 2,
+            size.0,
+            size.1,
+        );
+        let mut level = plate_on(surface, plate, colour);
+        let mut base = 0;
+        let t = imgproc::get_text_size(text, imgproc::FONT_HERSHEY_SIMPLEX, scale, 2, &mut base)
+            .unwrap();
+        let at = Point::new(centre.0 - t.width / 2, centre.1 + t.height / 2);
+        write(&mut level, text, at, scale, ink, 2);
+        let m = Mat::from_slice_2d(&[&h[0..3], &h[3..6], &h[6..9]]).unwrap();
+        let mut img = Mat::default();
+        imgproc::warp_perspective(
+            &level,
+            &mut img,
+            &m,
+            level.size().unwrap(),
+            imgproc::INTER_LINEAR,
+            core::BORDER_REPLICATE,
+            Scalar::all(0.0),
+        )
+        .unwrap();
+        let corners = Vector::<core::Point2f>::from_iter(
+            [
+                (plate.x, plate.y),
+                (plate.x + plate.width, plate.y),
+                (plate.x + plate.width, plate.y + plate.height),
+                (plate.x, plate.y + plate.height),
+            ]
+            .map(|(x, y)| core::Point2f::new(x as f32, y as f32)),
+        );
+        let mut warped = Vector::<core::Point2f>::new();
+        core::perspective_transform(&corners, &mut warped, &m).unwrap();
+        let truth = imgproc::bounding_rect(&warped).unwrap();
+        (img, truth)
+    }
+
+    /// The homography turning the view by `deg` about `(cx, cy)`.
+    fn turn(deg: f64, (cx, cy): (f64, f64)) -> [f64; 9] {
+        let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
+        [
+            c,
+            s,
+            cx - c * cx - s * cy,
+            -s,
+            c,
+            cy + s * cx - c * cy,
+            0.0,
+            0.0,
+            1.0,
+        ]
+    }
+
+    /// The plate's box covers the whole drawn plate.
+    fn boxed_whole(found: &[LabelBox], truth: Rect) {
+        assert!(
+            found.iter().any(|b| iou(b, truth) >= 0.7),
+            "{found:?} vs {truth:?}"
+        );
+    }
+
+    #[test]
+    fn turned_white_plate_is_boxed_edge_to_edge() {
+        // Turned 35 deg in the image: its words alone would give a box of
+        // a third of the plate's.
+        let (img, truth) = warped_plate(
+            Scalar::new(62.0, 60.0, 55.0, 0.0),
+            Scalar::new(215.0, 220.0, 222.0, 0.0),
+            Scalar::all(25.0),
+            (320, 180),
+            (190, 64),
+            "HV-07",
+            1.0,
+            turn(35.0, (320.0, 180.0)),
+        );
+        boxed_whole(&run(&img), truth);
+    }
+
+    #[test]
+    fn yellow_plate_with_a_wide_margin_is_boxed_whole() {
+        // The text spans half the plate's length and a third of its width.
+        let (img, truth) = warped_plate(
+            Scalar::new(48.0, 52.0, 50.0, 0.0),
+            Scalar::new(20.0, 190.0, 215.0, 0.0),
+            Scalar::all(18.0),
+            (300, 190),
+            (220, 90),
+            "PV 01",
+            0.8,
+            turn(-12.0, (300.0, 190.0)),
+        );
+        boxed_whole(&run(&img), truth);
+    }
+
+    #[test]
+    fn plate_in_perspective_is_boxed_whole() {
+        // Seen obliquely: the far side shorter than the near one, the view
+        // turned too.
+        let (cx, cy) = (320.0, 180.0);
+        let t = turn(20.0, (cx, cy));
+        let k = 0.0012;
+        // Perspective about the centre: rows above it shrink.
+        let p = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, k, 1.0 - k * cy];
+        let mut h = [0.0; 9];
+        for r in 0..3 {
+            for c in 0..3 {
+                h[3 * r + c] = (0..3).map(|i| p[3 * r + i] * t[3 * i + c]).sum();
+            }
+        }
+        let (img, truth) = warped_plate(
+            Scalar::new(55.0, 58.0, 50.0, 0.0),
+            Scalar::new(30.0, 185.0, 205.0, 0.0),
+            Scalar::all(20.0),
+            (320, 180),
+            (200, 70),
+            "XV 21",
+            0.9,
+            h,
+        );
+        boxed_whole(&run(&img), truth);
+    }
+
+    #[test]
+    fn dim_turned_white_plate_is_boxed_whole() {
+        // Under a lamp turned low: plate 46 grey levels, surface 24, text 22.
+        let (mut img, truth) = warped_plate(
+            Scalar::all(24.0),
+            Scalar::new(44.0, 46.0, 47.0, 0.0),
+            Scalar::all(22.0),
+            (330, 200),
+            (170, 58),
+            "CV-5",
+            0.9,
+            turn(-28.0, (330.0, 200.0)),
+        );
+        let mut noise = Mat::new_rows_cols_with_default(
+            img.rows(),
+            img.cols(),
+            core::CV_16SC3,
+            Scalar::all(0.0),
+        )
+        .unwrap();
+        core::set_rng_seed(7).unwrap();
+        core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(1.5)).unwrap();
+        let mut wide = Mat::default();
+        img.convert_to(&mut wide, core::CV_16SC3, 1.0, 0.0).unwrap();
+        let mut sum = Mat::default();
+        core::add_def(&wide, &noise, &mut sum).unwrap();
+        sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0).unwrap();
+        boxed_whole(&run(&img), truth);
+    }
+
+    #[test]
+    fn stones_texture_and_plain_patches_without_text_give_no_plate() {
+        // A lit seabed: sand grain, pale stones, a bright plain rectangle
+        // and a turned one, none with text.
+        let mut img =
+            Mat::new_rows_cols_with_default(360, 640, core::CV_8UC3, Scalar::all(70.0)).unwrap();
+        let mut noise =
+            Mat::new_rows_cols_with_default(360, 640, core::CV_16SC3, Scalar::all(0.0)).unwrap();
+        core::set_rng_seed(11).unwrap();
+        core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(6.0)).unwrap();
+        let mut wide = Mat::default();
+        img.convert_to(&mut wide, core::CV_16SC3, 1.0, 0.0).unwrap();
+        let mut sum = Mat::default();
+        core::add_def(&wide, &noise, &mut sum).unwrap();
+        sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0).unwrap();
+        let mut grain = Mat::default();
+        imgproc::gaussian_blur_def(&img, &mut grain, Size::new(0, 0), 1.5).unwrap();
+        img = grain;
+        for (i, (x, y, a, b, g)) in [
+            (80, 90, 30, 18, 150.0),
+            (200, 260, 22, 14, 170.0),
+            (420, 80, 40, 24, 140.0),
+            (520, 250, 26, 20, 160.0),
+            (300, 150, 18, 12, 180.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            imgproc::ellipse(
+                &mut img,
+                Point::new(x, y),
+                Size::new(a, b),
+                (i * 37) as f64,
+                0.0,
+                360.0,
+                Scalar::all(g),
+                -1,
+                imgproc::LINE_AA,
+                0,
+            )
+            .unwrap();
+            // Each stone's shadow side.
+            imgproc::ellipse(
+                &mut img,
+                Point::new(x + a / 3, y + b / 3),
+                Size::new(a / 3, b / 4),
+                (i * 37) as f64,
+                0.0,
+                360.0,
+                Scalar::all(g - 50.0),
+                -1,
+                imgproc::LINE_AA,
+                0,
+            )
+            .unwrap();
+        }
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(380, 170, 150, 50),
+            Scalar::new(30.0, 190.0, 210.0, 0.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let turned = Vector::<Point>::from_iter([
+            Point::new(60, 250),
+            Point::new(170, 210),
+            Point::new(185, 250),
+            Point::new(75, 290),
+        ]);
+        imgproc::fill_convex_poly_def(&mut img, &turned, Scalar::all(220.0)).unwrap();
+        let found = run(&img);
+        assert!(found.is_empty(), "{found:?}");
+    }
+
     #[test]
     fn dim_plate_cut_by_the_frame_beside_overlay_text_is_found() {
         // The far plate at the top of the view: dim, cut by the frame's

@@ -29,6 +29,12 @@ const LABEL_INK_GREY: f64 = 18.0;
 /// 4-6 levels is at best a shape, at 7 a dim but legible word.
 pub const VISIBLE_TEXT_CONTRAST: f64 = 6.0;
 
+/// Text strokes at least this wide (px, in the rendered frame) keep their
+/// contrast through blur and codec; a narrower stroke keeps its share of
+/// it (plates with a wide margin and a thin face carry text of a pixel's
+/// stroke when far).
+pub const FULL_STROKE_PX: f64 = 2.0;
+
 /// How a label plate looks, drawn by `synth` from the plate's own stream
 /// (see `synth::random_labels`): colour, font, margin and wear.
 #[derive(Clone, Debug)]
@@ -85,6 +91,8 @@ pub struct LabelPlate {
     /// for the truth's text contrast.
     pub background: Rgb,
     pub ink: Rgb,
+    /// The text's stroke width, m.
+    pub stroke_m: f64,
     /// BGR texture; row 0 is the plate's far edge (+half[1]).
     pub texture: Vec<[u8; 3]>,
     pub tex_w: usize,
@@ -180,6 +188,7 @@ impl LabelPlate {
             text: text.to_string(),
             background,
             ink: mix([ink_albedo; 3], background, fade_at(0.5 * tw as f64)),
+            stroke_m: thick as f64 / 400.0,
             tex_w: tw as usize,
             tex_h: th as usize,
             texture,
@@ -927,7 +936,10 @@ fn text_contrast(camera: &Camera, fr: &Frame, env: &Environment, plate: &LabelPl
     let axis = unit_ray(camera, Point::new(camera.cx, camera.cy));
     // The plate's colour, and its text's at the centre (faded text is lighter).
     let shade = |albedo: Rgb| grey_of(to_pixel(env, lit.radiance(env, axis, albedo)));
-    shade(plate.background) - shade(plate.ink)
+    // A stroke narrower than the optics' blur keeps only part of its
+    // contrast.
+    let stroke_px = plate.stroke_m * camera.f / t;
+    (shade(plate.background) - shade(plate.ink)) * (stroke_px / FULL_STROKE_PX).min(1.0)
 }
 
 fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {

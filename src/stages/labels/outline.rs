@@ -26,6 +26,7 @@ use opencv::prelude::*;
 /// What the outline search is given.
 pub(super) struct OutlineInput<'a> {
     pub pre: &'a Preprocessed,
+    /// The overlay mask (0 on the overlay's strokes and the border).
     pub keep: &'a Mat,
     /// The grey image's closing (the shadow model's).
     pub closed: &'a Mat,
@@ -70,19 +71,29 @@ const MAX_PATCH: f64 = 160.0;
 
 /// The plate stands above its ring by at least this share of its light
 /// above the veil, and by [`MIN_PLATE_STEP`] grey levels.
-const PLATE_WEBER: f64 = 0.12;
+const PLATE_WEBER: f64 = 0.2;
 const MIN_PLATE_STEP: f64 = 4.0;
 
 /// Its text lies at least this share of the plate's light below it (above
 /// the veil), and [`MIN_INK_STEP`] grey levels.
-const INK_WEBER: f64 = 0.3;
-const MIN_INK_STEP: f64 = 8.0;
+const INK_WEBER: f64 = 0.15;
+const MIN_INK_STEP: f64 = 6.0;
+
+/// Its text is about as dark as the surface around the plate, or darker:
+/// the plate's step down to its ink is at least this share of its step
+/// down to the surface (printed ink is darker than a painted top plate;
+/// the wear, gaps and snow that a bright beam or patch shows are not).
+const INK_BELOW_SURFACE: f64 = 0.75;
 
 /// Separate strokes a plate's text shows at least.
 const MIN_STROKES: usize = 2;
 
 /// Share of the plate's inside that its ink covers.
 const INK_SHARE: (f64, f64) = (0.015, 0.45);
+
+/// Least share of a plate's inside off the overlay's strokes (and in the
+/// frame): the overlay's own text, closed into a block, is mostly strokes.
+const MIN_SEEN: f64 = 0.6;
 
 /// Where a frame's veil of backscatter starts (see the label stage's veil).
 const VEIL_BASE: f64 = 40.0;
@@ -96,13 +107,16 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
     )?;
     let mut opened = Mat::default();
     imgproc::morphology_ex_def(input.closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
-    let mut kept = Mat::default();
-    core::bitwise_and_def(&opened, input.keep, &mut kept)?;
+    // Not masked by the keep-mask: the opening has taken out the overlay's
+    // thin white strokes, and zeroing them would cut a plate under the
+    // overlay apart.
+    let kept = opened;
     let hist = input.pre.gray_histogram()?;
     let veil = (quantile_of(hist, input.pre.gray.total() as u64, 0.01) - VEIL_BASE).max(0.0);
     let top = quantile_of(hist, input.pre.gray.total() as u64, 0.999);
-    // Where the rectified patches lie inside the frame.
-    let ones = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(255.0))?;
+    // Where the rectified patches see the scene: inside the frame, off
+    // the overlay's strokes.
+    let ones = input.keep;
     let mut found: Vec<(Rect, LabelBox)> = Vec::new();
     let mut reads = 0;
     for level in levels(top) {
@@ -119,14 +133,20 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
         let mut cands: Vec<(f64, Rect, Vector<Point>)> = Vec::new();
         for c in contours.iter() {
             let r = imgproc::bounding_rect(&c)?;
+            // The box's area for the least (as the text search's boxes),
+            // the plate's own for the most: a turned plate's box is much
+            // larger than the plate.
             let box_area = (r.width as f64) * (r.height as f64);
-            if box_area < input.min_area || box_area > input.max_area || c.len() < 4 {
+            if box_area < input.min_area || c.len() < 4 {
                 continue;
             }
             if found.iter().any(|(p, _)| inside(r, *p)) {
                 continue;
             }
             let area = imgproc::contour_area_def(&c)?;
+            if area > input.max_area {
+                continue;
+            }
             cands.push((area, r, c));
         }
         cands.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -141,7 +161,9 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
                 continue;
             };
             reads += 1;
-            if let Some(ink) = read_patch(&input.pre.gray, &ones, &quad, veil)? {
+            let got = read_patch(&input.pre.gray, ones, &quad, veil)?;
+
+            if let Some(ink) = got {
                 found.push((r, LabelBox::of(r, ink)));
             }
         }
@@ -185,7 +207,10 @@ fn plate_quad(
         return Ok(None);
     }
     let aspect = rw.max(rh) / rw.min(rh);
-    if aspect < ASPECT.0 || aspect > ASPECT.1 || area < MIN_RECT_FILL * rw * rh {
+    // Cut by the frame, a plate may show a squat part of itself.
+    let cut = r.x <= 3 || r.y <= 3 || r.x + r.width >= w - 3 || r.y + r.height >= h - 3;
+    let least = if cut { 1.0 } else { ASPECT.0 };
+    if aspect < least || aspect > ASPECT.1 || area < MIN_RECT_FILL * rw * rh {
         return Ok(None);
     }
     let mut hull: Vector<Point> = Vector::new();
@@ -197,7 +222,6 @@ fn plate_quad(
     // Four corners of the hull where it has them (perspective: a
     // trapezoid); else, and for a plate cut by the frame, the turned
     // rectangle's.
-    let cut = r.x <= 3 || r.y <= 3 || r.x + r.width >= w - 3 || r.y + r.height >= h - 3;
     let perimeter = imgproc::arc_length(&hull, true)?;
     let mut approx: Vector<Point> = Vector::new();
     imgproc::approx_poly_dp(&hull, &mut approx, 0.04 * perimeter, true)?;
@@ -298,14 +322,21 @@ fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<
     if n_in < 32 || n_ring < 16 {
         return Ok(None);
     }
+    // Overlay text, filled by the closing, is a bright block with dark
+    // gaps: where much of an outline is the overlay's strokes, it is no
+    // plate (a plate under the overlay's text is hidden anyway).
+    let seen = n_in as f64 / ((core_r.width * core_r.height) as f64);
+    if seen < MIN_SEEN {
+        return Ok(None);
+    }
     let plate = quantile_of(&h_in, n_in, 0.8);
     let ink = quantile_of(&h_in, n_in, 0.01);
     let surface = quantile_of(&h_ring, n_ring, 0.5);
     let light = (plate - veil).max(1.0);
-    if plate - surface < MIN_PLATE_STEP.max(PLATE_WEBER * light) {
-        return Ok(None);
-    }
-    if plate - ink < MIN_INK_STEP.max(INK_WEBER * light) {
+    let weak = plate - surface < MIN_PLATE_STEP.max(PLATE_WEBER * light)
+        || plate - ink < MIN_INK_STEP.max(INK_WEBER * light)
+        || plate - ink < INK_BELOW_SURFACE * (plate - surface);
+    if weak {
         return Ok(None);
     }
     // Ink: below halfway between the plate and its darkest.
