@@ -65,6 +65,17 @@ const ASPECT: (f64, f64) = (1.15, 9.0);
 const RING: f64 = 0.35;
 const MIN_RING_PX: i32 = 3;
 
+/// The ring's brighter part ([`RING_HIGH_Q`] quantile) still lies this
+/// share of the plate's step to the surface below the plate.
+const RING_HIGH_Q: f64 = 0.85;
+const RING_HIGH_STEP: f64 = 0.5;
+
+/// ... and this much more per unit of elongation beyond 4:1: the longer
+/// a strip, the likelier it is part of a longer band (the crests of sand
+/// ripples under the lamp, 7-9:1 with 0.52-0.59 on set 7373's seabed;
+/// plates longer than 6.5:1 on the tuning sets 0.88 and more).
+const RING_HIGH_PER_ASPECT: f64 = 0.05;
+
 /// Longest side of the rectified plate, px: larger plates are read
 /// downscaled.
 const MAX_PATCH: f64 = 160.0;
@@ -88,8 +99,12 @@ const INK_BELOW_SURFACE: f64 = 0.75;
 /// Separate strokes a plate's text shows at least.
 const MIN_STROKES: usize = 2;
 
+/// A letter is at least this share of the plate's width tall: pebbles and
+/// pits on a lit crest of sand are smaller.
+const LETTER_HEIGHT: f64 = 0.3;
+
 /// Share of the plate's inside that its ink covers.
-const INK_SHARE: (f64, f64) = (0.015, 0.45);
+const INK_SHARE: (f64, f64) = (0.05, 0.45);
 
 /// Least share of a plate's inside off the overlay's strokes (and in the
 /// frame): the overlay's own text, closed into a block, is mostly strokes.
@@ -119,6 +134,9 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
     let ones = input.keep;
     let mut found: Vec<(Rect, LabelBox)> = Vec::new();
     let mut reads = 0;
+    if std::env::var_os("ROVVISION_OUTLINE_DEBUG").is_some() {
+        eprintln!("FRAME {w} {h}");
+    }
     for level in levels(top) {
         let mut bin = Mat::default();
         imgproc::threshold(&kept, &mut bin, level, 255.0, imgproc::THRESH_BINARY)?;
@@ -332,7 +350,15 @@ fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<
     let plate = quantile_of(&h_in, n_in, 0.8);
     let ink = quantile_of(&h_in, n_in, 0.01);
     let surface = quantile_of(&h_ring, n_ring, 0.5);
+    let ring_high = quantile_of(&h_ring, n_ring, RING_HIGH_Q);
     let light = (plate - veil).max(1.0);
+    // Darker all round: a ripple's crest or a lit band continues past the
+    // ends of the outline that a level cut it at.
+    let elongation = pw as f64 / ph as f64;
+    let clear = RING_HIGH_STEP + RING_HIGH_PER_ASPECT * (elongation - 4.0).max(0.0);
+    if plate - ring_high < clear * (plate - surface) {
+        return Ok(None);
+    }
     let weak = plate - surface < MIN_PLATE_STEP.max(PLATE_WEBER * light)
         || plate - ink < MIN_INK_STEP.max(INK_WEBER * light)
         || plate - ink < INK_BELOW_SURFACE * (plate - surface);
@@ -352,7 +378,12 @@ fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<
     if inked < INK_SHARE.0 || inked > INK_SHARE.1 {
         return Ok(None);
     }
-    Ok(text_row(&dark_valid)?.then_some(inked))
+    let row = text_row(&dark_valid)?;
+    if std::env::var_os("ROVVISION_OUTLINE_DEBUG").is_some() {
+        let b = imgproc::bounding_rect(&Vector::<Point2f>::from_iter(*quad))?;
+        eprintln!("CAND {b:?} plate {plate} ink {ink} surface {surface} ring_high {ring_high} veil {veil} inked {inked:.3} row {row} patch {pw}x{ph}");
+    }
+    Ok(row.then_some(inked))
 }
 
 /// Whether the ink `dark` (the rectified plate's inside, long side along
@@ -379,10 +410,10 @@ fn text_row(dark: &Mat) -> Result<bool> {
         })
         .collect();
     let along = |strokes: &[(f64, f64, f64, f64)], w: f64, h: f64| {
-        // Letters: taller than a fifth of the plate, not its whole width.
+        // Letters: of a letter's height, not the plate's whole width.
         let letters: Vec<_> = strokes
             .iter()
-            .filter(|s| s.3 >= 0.2 * h && s.3 <= 0.97 * h && s.2 <= 0.6 * w)
+            .filter(|s| s.3 >= LETTER_HEIGHT * h && s.3 <= 0.97 * h && s.2 <= 0.6 * w)
             .collect();
         if letters.len() < MIN_STROKES {
             return false;
