@@ -1339,12 +1339,7 @@ mod tests {
         scale: f64,
         h: [f64; 9],
     ) -> (Mat, Rect) {
-        let plate = Rect::new(
-            centre.0 - size.0 / 2,
-            centre.1 - size.1 / 2,
-            size.0,
-            size.1,
-        );
+        let plate = Rect::new(centre.0 - size.0 / 2, centre.1 - size.1 / 2, size.0, size.1);
         let mut level = plate_on(surface, plate, colour);
         let mut base = 0;
         let t = imgproc::get_text_size(text, imgproc::FONT_HERSHEY_SIMPLEX, scale, 2, &mut base)

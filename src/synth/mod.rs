@@ -199,9 +199,9 @@ fn random_labels(
         // The module stream's text, drawn as before; the plate's own is
         // [`label_text`]'s from the plate's stream.
         let _ = old_label_text(rng);
-        let seed = [lw, lh, a0, b0]
-            .iter()
-            .fold(0x91A7_E5u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x100_0000_01B3));
+        let seed = [lw, lh, a0, b0].iter().fold(0x91A7_E5u64, |h, v| {
+            (h ^ v.to_bits()).wrapping_mul(0x100_0000_01B3)
+        });
         let mut own = Rng::new(seed);
         labels.push(random_plate(&mut own, r, bg)?);
     }
@@ -220,10 +220,7 @@ fn random_plate(rng: &mut Rng, place: Taken, bg: Rgb) -> Result<LabelPlate> {
     let largest = (pw / (c + s / k)).min(ph / (s + c / k)).min(1.1);
     let length = largest * rng.range(0.6, 1.0);
     let size = [length, length / k];
-    let (ex, ey) = (
-        size[0] * c + size[1] * s,
-        size[0] * s + size[1] * c,
-    );
+    let (ex, ey) = (size[0] * c + size[1] * s, size[0] * s + size[1] * c);
     let centre = [
         rng.range(place.0 + 0.02 + ex / 2.0, place.2 - 0.02 - ex / 2.0),
         rng.range(place.1 + 0.02 + ey / 2.0, place.3 - 0.02 - ey / 2.0),

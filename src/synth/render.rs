@@ -199,8 +199,12 @@ impl LabelPlate {
     pub fn corners(&self) -> [(f64, f64); 4] {
         let (c, s) = (self.yaw.cos(), self.yaw.sin());
         let [hu, hv] = self.half;
-        [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)]
-            .map(|(u, v)| (self.centre[0] + u * c - v * s, self.centre[1] + u * s + v * c))
+        [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)].map(|(u, v)| {
+            (
+                self.centre[0] + u * c - v * s,
+                self.centre[1] + u * s + v * c,
+            )
+        })
     }
 
     fn sample(&self, a: f64, b: f64) -> Option<Rgb> {

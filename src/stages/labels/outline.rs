@@ -53,6 +53,10 @@ const MAX_READS: usize = 48;
 /// views the tool is specified for).
 const MIN_RECT_FILL: f64 = 0.78;
 
+/// The same for a plate cut by the frame: a turned plate's cut part is a
+/// slanted quadrilateral or pentagon.
+const MIN_CUT_RECT_FILL: f64 = 0.7;
+
 /// Least share of its convex hull the outline fills (snow, dust and
 /// codec nick its edges; ragged patches fill less).
 const MIN_SOLIDITY: f64 = 0.9;
@@ -96,12 +100,27 @@ const MIN_INK_STEP: f64 = 6.0;
 /// the wear, gaps and snow that a bright beam or patch shows are not).
 const INK_BELOW_SURFACE: f64 = 0.75;
 
-/// Separate strokes a plate's text shows at least.
-const MIN_STROKES: usize = 2;
+/// Letters a plate's text shows at least (a dash is not one): two
+/// letters of texture in a sunlit patch are common (the TRANSDEC pool
+/// frames: 25 frames with a false plate at two, none at three), and a
+/// plate's text mostly has three or more.
+const MIN_STROKES: usize = 3;
 
 /// A letter is at least this share of the plate's width tall: pebbles and
 /// pits on a lit crest of sand are smaller.
 const LETTER_HEIGHT: f64 = 0.3;
+
+/// Letters of one line differ in height by at most this share of the
+/// median letter's, and their centres by this share of its height.
+const LETTER_HEIGHT_SPREAD: f64 = 0.45;
+const LETTER_LINE_SPREAD: f64 = 0.5;
+
+/// Least share of the ink's blobs that are letters of the line.
+const LETTER_SHARE: f64 = 0.4;
+
+/// A plate the frame cuts shows at least this many letters (part of its
+/// outline is the frame's).
+const MIN_CUT_LETTERS: usize = 3;
 
 /// Share of the plate's inside that its ink covers.
 const INK_SHARE: (f64, f64) = (0.05, 0.45);
@@ -120,11 +139,26 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
         imgproc::MORPH_RECT,
         Size::new(input.close, input.close),
     )?;
+    // The overlay's strokes give way to the darkest of their neighbours
+    // first: closed, overlay text becomes a solid bright block that would
+    // join any plate beside or under it.
+    let mut masked = Mat::default();
+    core::bitwise_not_def(input.keep, &mut masked)?;
+    let closed = if core::count_non_zero(&masked)? > 0 {
+        let mut eroded = Mat::default();
+        imgproc::erode_def(&input.pre.gray, &mut eroded, &kernel)?;
+        let mut clean = input.pre.gray.try_clone()?;
+        eroded.copy_to_masked(&mut clean, &masked)?;
+        let mut closed = Mat::default();
+        imgproc::morphology_ex_def(&clean, &mut closed, imgproc::MORPH_CLOSE, &kernel)?;
+        closed
+    } else {
+        input.closed.try_clone()?
+    };
     let mut opened = Mat::default();
-    imgproc::morphology_ex_def(input.closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
-    // Not masked by the keep-mask: the opening has taken out the overlay's
-    // thin white strokes, and zeroing them would cut a plate under the
-    // overlay apart.
+    imgproc::morphology_ex_def(&closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
+    // Not masked by the keep-mask: zeroing the overlay's strokes would cut
+    // a plate under the overlay apart.
     let kept = opened;
     let hist = input.pre.gray_histogram()?;
     let veil = (quantile_of(hist, input.pre.gray.total() as u64, 0.01) - VEIL_BASE).max(0.0);
@@ -134,9 +168,6 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
     let ones = input.keep;
     let mut found: Vec<(Rect, LabelBox)> = Vec::new();
     let mut reads = 0;
-    if std::env::var_os("ROVVISION_OUTLINE_DEBUG").is_some() {
-        eprintln!("FRAME {w} {h}");
-    }
     for level in levels(top) {
         let mut bin = Mat::default();
         imgproc::threshold(&kept, &mut bin, level, 255.0, imgproc::THRESH_BINARY)?;
@@ -175,11 +206,12 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
             if found.iter().any(|(p, _)| inside(r, *p)) {
                 continue;
             }
-            let Some(quad) = plate_quad(&c, area, r, (w, h))? else {
+            let q = plate_quad(&c, area, r, (w, h))?;
+            let Some(quad) = q else {
                 continue;
             };
             reads += 1;
-            let got = read_patch(&input.pre.gray, ones, &quad, veil)?;
+            let got = read_patch(&input.pre.gray, ones, quad, veil)?;
 
             if let Some(ink) = got {
                 found.push((r, LabelBox::of(r, ink)));
@@ -218,7 +250,7 @@ fn plate_quad(
     area: f64,
     r: Rect,
     (w, h): (i32, i32),
-) -> Result<Option<[Point2f; 4]>> {
+) -> Result<Option<([Point2f; 4], bool)>> {
     let rect = imgproc::min_area_rect(c)?;
     let (rw, rh) = (rect.size.width as f64, rect.size.height as f64);
     if rw.min(rh) < 4.0 {
@@ -227,8 +259,12 @@ fn plate_quad(
     let aspect = rw.max(rh) / rw.min(rh);
     // Cut by the frame, a plate may show a squat part of itself.
     let cut = r.x <= 3 || r.y <= 3 || r.x + r.width >= w - 3 || r.y + r.height >= h - 3;
-    let least = if cut { 1.0 } else { ASPECT.0 };
-    if aspect < least || aspect > ASPECT.1 || area < MIN_RECT_FILL * rw * rh {
+    let (least, fill) = if cut {
+        (1.0, MIN_CUT_RECT_FILL)
+    } else {
+        (ASPECT.0, MIN_RECT_FILL)
+    };
+    if aspect < least || aspect > ASPECT.1 || area < fill * rw * rh {
         return Ok(None);
     }
     let mut hull: Vector<Point> = Vector::new();
@@ -255,13 +291,18 @@ fn plate_quad(
     } else {
         rect.points(&mut quad)?;
     }
-    Ok(Some(quad))
+    Ok(Some((quad, cut)))
 }
 
 /// Reads the plate `quad` on the grey image: rectified with a ring of
 /// surface around it, it must stand above the ring and carry a row of dark
 /// strokes. Returns the share of the plate its ink covers, or `None`.
-fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<Option<f64>> {
+fn read_patch(
+    gray: &Mat,
+    ones: &Mat,
+    (quad, cut): ([Point2f; 4], bool),
+    veil: f64,
+) -> Result<Option<f64>> {
     // Long side first: corners 0-1 along the plate's length.
     let d = |a: Point2f, b: Point2f| ((a.x - b.x) as f64).hypot((a.y - b.y) as f64);
     let (s01, s12) = (
@@ -269,7 +310,7 @@ fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<
         0.5 * (d(quad[1], quad[2]) + d(quad[3], quad[0])),
     );
     let q = if s01 >= s12 {
-        *quad
+        quad
     } else {
         [quad[1], quad[2], quad[3], quad[0]]
     };
@@ -366,11 +407,11 @@ fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<
         return Ok(None);
     }
     // Ink: below halfway between the plate and its darkest.
-    let cut = 0.5 * (plate + ink);
+    let ink_cut = 0.5 * (plate + ink);
     let sub = Mat::roi(&patch, core_r)?.try_clone()?;
     let sub_valid = Mat::roi(&valid, core_r)?;
     let mut dark = Mat::default();
-    imgproc::threshold(&sub, &mut dark, cut, 255.0, imgproc::THRESH_BINARY_INV)?;
+    imgproc::threshold(&sub, &mut dark, ink_cut, 255.0, imgproc::THRESH_BINARY_INV)?;
     let mut dark_valid = Mat::default();
     core::bitwise_and_def(&dark, &sub_valid, &mut dark_valid)?;
     let n_core = core::count_non_zero(&sub_valid)? as f64;
@@ -378,20 +419,18 @@ fn read_patch(gray: &Mat, ones: &Mat, quad: &[Point2f; 4], veil: f64) -> Result<
     if inked < INK_SHARE.0 || inked > INK_SHARE.1 {
         return Ok(None);
     }
-    let row = text_row(&dark_valid)?;
-    if std::env::var_os("ROVVISION_OUTLINE_DEBUG").is_some() {
-        let b = imgproc::bounding_rect(&Vector::<Point2f>::from_iter(*quad))?;
-        eprintln!("CAND {b:?} plate {plate} ink {ink} surface {surface} ring_high {ring_high} veil {veil} inked {inked:.3} row {row} patch {pw}x{ph}");
-    }
+    let row = text_row(&dark_valid, if cut { MIN_CUT_LETTERS } else { MIN_STROKES })?;
     Ok(row.then_some(inked))
 }
 
 /// Whether the ink `dark` (the rectified plate's inside, long side along
-/// x) is a row of text: at least [`MIN_STROKES`] separate strokes of a
-/// letter's height, clear of the plate's ends, their centres on one
-/// line; either way along the plate (a squat plate may carry its text
-/// across).
-fn text_row(dark: &Mat) -> Result<bool> {
+/// x) is a row of text: at least `min_letters` separate strokes of a
+/// letter's height, of one height and on one line (a common cap height
+/// and baseline), spanning a good part of the plate, and most of the
+/// ink's blobs among them (texture's dark blobs come in every size and
+/// place). Either way along the plate: a squat plate may carry its text
+/// across.
+fn text_row(dark: &Mat, min_letters: usize) -> Result<bool> {
     let parts = components(dark, 8, None)?;
     let (w, h) = (dark.cols() as f64, dark.rows() as f64);
     let strokes: Vec<(f64, f64, f64, f64)> = parts
@@ -411,21 +450,44 @@ fn text_row(dark: &Mat) -> Result<bool> {
         .collect();
     let along = |strokes: &[(f64, f64, f64, f64)], w: f64, h: f64| {
         // Letters: of a letter's height, not the plate's whole width.
-        let letters: Vec<_> = strokes
+        let mut letters: Vec<_> = strokes
             .iter()
             .filter(|s| s.3 >= LETTER_HEIGHT * h && s.3 <= 0.97 * h && s.2 <= 0.6 * w)
             .collect();
-        if letters.len() < MIN_STROKES {
+        if letters.len() < min_letters {
             return false;
         }
-        let mean_y = letters.iter().map(|s| s.1).sum::<f64>() / letters.len() as f64;
-        let on_line = letters
+        letters.sort_by(|a, b| a.3.total_cmp(&b.3));
+        let (height, centre) = {
+            let m = letters[letters.len() / 2];
+            (m.3, m.1)
+        };
+        let line: Vec<_> = letters
             .iter()
-            .filter(|s| (s.1 - mean_y).abs() <= 0.25 * h)
+            .filter(|s| {
+                (s.3 - height).abs() <= LETTER_HEIGHT_SPREAD * height
+                    && (s.1 - centre).abs() <= LETTER_LINE_SPREAD * height
+            })
+            .collect();
+        // Blobs that count against it: those of a fifth of a letter's
+        // height or more (specks of noise and dust are left out; a dash
+        // is on the line, between letters).
+        let blobs = strokes
+            .iter()
+            .filter(|s| s.3.max(s.2) >= 0.2 * height)
             .count();
-        let x0 = letters.iter().map(|s| s.0 - 0.5 * s.2).fold(f64::MAX, f64::min);
-        let x1 = letters.iter().map(|s| s.0 + 0.5 * s.2).fold(f64::MIN, f64::max);
-        on_line >= MIN_STROKES && x1 - x0 >= 0.2 * w && (mean_y - 0.5 * h).abs() <= 0.25 * h
+        let x0 = line
+            .iter()
+            .map(|s| s.0 - 0.5 * s.2)
+            .fold(f64::MAX, f64::min);
+        let x1 = line
+            .iter()
+            .map(|s| s.0 + 0.5 * s.2)
+            .fold(f64::MIN, f64::max);
+        line.len() >= min_letters
+            && line.len() as f64 >= LETTER_SHARE * blobs as f64
+            && x1 - x0 >= 0.2 * w
+            && (centre - 0.5 * h).abs() <= 0.25 * h
     };
     if along(&strokes, w, h) {
         return Ok(true);
