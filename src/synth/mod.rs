@@ -199,7 +199,7 @@ fn random_labels(
         // The module stream's text, drawn as before; the plate's own is
         // [`label_text`]'s from the plate's stream.
         let _ = old_label_text(rng);
-        let seed = [lw, lh, a0, b0].iter().fold(0x91A7_E5u64, |h, v| {
+        let seed = [lw, lh, a0, b0].iter().fold(0x0091_A7E5_u64, |h, v| {
             (h ^ v.to_bits()).wrapping_mul(0x100_0000_01B3)
         });
         let mut own = Rng::new(seed);

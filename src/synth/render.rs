@@ -971,19 +971,16 @@ fn ground_truth(
         truth.side = side.name;
     }
     for plate in &m.labels {
-        match label_truth(camera, fr, env, &overlay, plate) {
-            Some((bbox, visible)) => {
-                let label = TruthLabel {
-                    bbox,
-                    text: plate.text.clone(),
-                };
-                if visible {
-                    truth.labels.push(label);
-                } else {
-                    truth.faint_labels.push(label);
-                }
+        if let Some((bbox, visible)) = label_truth(camera, fr, env, &overlay, plate) {
+            let label = TruthLabel {
+                bbox,
+                text: plate.text.clone(),
+            };
+            if visible {
+                truth.labels.push(label);
+            } else {
+                truth.faint_labels.push(label);
             }
-            None => {}
         }
     }
     Ok(truth)
