@@ -1416,7 +1416,8 @@ mod tests {
 
     #[test]
     fn yellow_plate_with_a_wide_margin_is_boxed_whole() {
-        // The text spans half the plate's length and a third of its width.
+        // The text spans 60% of the plate's length and a quarter of its
+        // width: a margin of 40% (its words alone: a quarter of its box).
         let (img, truth) = warped_plate(
             Scalar::new(48.0, 52.0, 50.0, 0.0),
             Scalar::new(20.0, 190.0, 215.0, 0.0),
@@ -1424,7 +1425,7 @@ mod tests {
             (300, 190),
             (220, 90),
             "PV 01",
-            0.8,
+            1.0,
             turn(-12.0, (300.0, 190.0)),
         );
         boxed_whole(&run(&img), truth);

@@ -106,9 +106,10 @@ const INK_BELOW_SURFACE: f64 = 0.75;
 /// plate's text mostly has three or more.
 const MIN_STROKES: usize = 3;
 
-/// A letter is at least this share of the plate's width tall: pebbles and
-/// pits on a lit crest of sand are smaller.
-const LETTER_HEIGHT: f64 = 0.3;
+/// A letter is at least this share of the plate's width tall (a plate
+/// with a 40% margin carries letters of a quarter of its width; specks of
+/// noise and dust are smaller).
+const LETTER_HEIGHT: f64 = 0.18;
 
 /// Letters of one line differ in height by at most this share of the
 /// median letter's, and their centres by this share of its height.
@@ -123,7 +124,7 @@ const LETTER_SHARE: f64 = 0.4;
 const MIN_CUT_LETTERS: usize = 3;
 
 /// Share of the plate's inside that its ink covers.
-const INK_SHARE: (f64, f64) = (0.05, 0.45);
+const INK_SHARE: (f64, f64) = (0.03, 0.45);
 
 /// Least share of a plate's inside off the overlay's strokes (and in the
 /// frame): the overlay's own text, closed into a block, is mostly strokes.
