@@ -9,9 +9,7 @@ use crate::geometry::Camera;
 use anyhow::Result;
 use noise::Rng;
 use opencv::core::Mat;
-use render::{
-    Clutter, Environment, Face, LabelPlate, Module, PlateLook, Pose, Rgb, TopBar, Truth,
-};
+use render::{Clutter, Environment, Face, LabelPlate, Module, PlateLook, Pose, Rgb, TopBar, Truth};
 use serde::Serialize;
 use std::f64::consts::FRAC_PI_2;
 
