@@ -331,12 +331,19 @@ fn non_negative(s: &str) -> Result<f64, String> {
 #[derive(Debug, Clone)]
 pub struct AnalysisArgs {
     params: Params,
+    camera_given: bool,
 }
 
 impl AnalysisArgs {
     /// The parameters the options give (not yet validated).
     pub fn params(&self) -> Params {
         self.params.clone()
+    }
+
+    /// Whether the camera (`--hfov-deg` or `--tilt-deg`) was given on the
+    /// command line rather than left at its default.
+    pub fn camera_given(&self) -> bool {
+        self.camera_given
     }
 }
 
@@ -353,7 +360,11 @@ impl clap::FromArgMatches for AnalysisArgs {
             let d = Departures::by_name(name).expect("clap checked the name");
             params.departures = params.departures.without(d);
         }
-        Ok(AnalysisArgs { params })
+        let given = |id: &str| m.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
+        Ok(AnalysisArgs {
+            params,
+            camera_given: given("hfov_deg") || given("tilt_deg"),
+        })
     }
 
     fn update_from_arg_matches(&mut self, m: &clap::ArgMatches) -> Result<(), clap::Error> {

@@ -97,19 +97,21 @@ impl ConfidenceGate {
                 self.followed = Some((pts_ms, r.psi_deg));
                 return;
             }
-            // Not guided by itself: the followed edge, weaker this frame.
-            let weaker = a
-                .reference
-                .iter()
-                .chain(a.candidates.iter())
-                .filter(|c| continues(psi_of(c)))
-                .filter(|c| pipeline.sure_enough(c, FOLLOW_SHARE))
-                .max_by(|x, y| x.confidence.total_cmp(&y.confidence))
-                .copied();
+            // Not guided by itself: the followed edge, weaker this frame. A
+            // frame sure of another edge is left to the rules for a new one.
+            let weaker = if a.rotation.is_some() {
+                None
+            } else {
+                a.reference
+                    .iter()
+                    .chain(a.candidates.iter())
+                    .filter(|c| continues(psi_of(c)))
+                    .filter(|c| pipeline.sure_enough(c, FOLLOW_SHARE))
+                    .max_by(|x, y| x.confidence.total_cmp(&y.confidence))
+                    .copied()
+            };
             if let Some(c) = weaker {
-                if a.rotation.is_none() {
-                    self.held_on += 1;
-                }
+                self.held_on += 1;
                 pipeline.guide_with_reference(a, c);
                 self.followed = Some((pts_ms, psi_of(&c)));
                 return;

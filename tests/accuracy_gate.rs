@@ -357,3 +357,44 @@ fn render(
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     set
 }
+
+#[test]
+fn eval_takes_each_clips_camera_from_its_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let s = set.to_str().unwrap();
+    let o = run(&[
+        "synth",
+        "--out",
+        s,
+        "--scenario",
+        "rotation_sweep",
+        "--frames",
+        "6",
+        "--seed",
+        "31",
+        "--width",
+        "640",
+        "--height",
+        "360",
+        "--hfov-deg",
+        "80",
+        "--tilt-deg",
+        "35",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let score = |extra: &[&str]| -> Value {
+        let json = dir.path().join("eval.json");
+        let mut args = vec!["eval", "--set", s, "--json", json.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    };
+    let from_truth = score(&[]);
+    assert_eq!(from_truth, score(&["--hfov-deg", "80", "--tilt-deg", "35"]));
+    // Options that name another camera win over the truth's.
+    let other = score(&["--hfov-deg", "60", "--tilt-deg", "45"]);
+    assert_ne!(other["overall"], from_truth["overall"]);
+}

@@ -53,12 +53,28 @@ pub fn eval(args: &EvalArgs) -> Result<i32> {
         }
         for gt in gts {
             let video = PathBuf::from(gt.to_string_lossy().replace(".gt.jsonl", ".mp4"));
-            let lines = analyse_video(&video, &pipeline, 1, default_threads())?;
+            let t = read_jsonl(&gt)?;
+            // The truth records the camera each clip was drawn with; it is
+            // the one to analyse with unless the options name another.
+            let own;
+            let pipeline = match clip_camera(&t).filter(|_| !args.analysis.camera_given()) {
+                Some((hfov, tilt)) => {
+                    let mut p = pipeline.params().clone();
+                    p.camera.hfov_deg = hfov;
+                    p.camera.tilt_deg = tilt;
+                    p.validate()
+                        .map_err(|e| input_error(format!("{}: {e}", gt.display())))?;
+                    own = Pipeline::new(p);
+                    &own
+                }
+                None => &pipeline,
+            };
+            let lines = analyse_video(&video, pipeline, 1, default_threads())?;
             let g = lines
                 .iter()
                 .map(serde_json::to_value)
                 .collect::<Result<Vec<_>, _>>()?;
-            add(read_jsonl(&gt)?, g, &mut truth, &mut guidance);
+            add(t, g, &mut truth, &mut guidance);
         }
     } else {
         if args.truth.is_empty() || args.truth.len() != args.guidance.len() {
@@ -83,4 +99,11 @@ pub fn eval(args: &EvalArgs) -> Result<i32> {
     }
     print!("{}", report.table());
     Ok(exit::OK)
+}
+
+/// The camera (`hfov_deg`, `tilt_deg`) of a clip's first truth line, if
+/// it records one.
+fn clip_camera(truth: &[Value]) -> Option<(f64, f64)> {
+    let first = truth.first()?;
+    Some((first["hfov_deg"].as_f64()?, first["tilt_deg"].as_f64()?))
 }
