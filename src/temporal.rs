@@ -373,4 +373,38 @@ mod tests {
             "a weak edge does not start a track"
         );
     }
+
+    #[test]
+    fn a_frame_sure_of_its_own_reference_keeps_it_over_the_other_side() {
+        let (pipeline, a) = analysed(6.0);
+        let mut gate = ConfidenceGate::new();
+        let mut first = with_confidence(&pipeline, &a, 0.95);
+        gate.apply(&pipeline, 0.0, &mut first);
+        let own = first.rotation.unwrap().psi_deg;
+        // The next frame is sure of an edge 20 deg away (a fast turn) and
+        // also holds a candidate about a right angle from the followed one.
+        let mut next = with_confidence(&pipeline, &a, 0.95);
+        let mut jumped = next.rotation.unwrap();
+        jumped.psi_deg = own + 20.0;
+        next.rotation = Some(jumped);
+        let mut side = next.reference.unwrap();
+        let mid = side.line.segment.midpoint();
+        let theta = (0..1800)
+            .map(|i| i as f64 * 0.1f64.to_radians())
+            .min_by(|x, y| {
+                let psi = |t: f64| {
+                    let l = crate::geometry::Line::new(mid.x * t.cos() + mid.y * t.sin(), t);
+                    (a.camera.psi_deg(&l) - (own - 90.0)).abs()
+                };
+                psi(*x).total_cmp(&psi(*y))
+            })
+            .unwrap();
+        side.line.segment.line =
+            crate::geometry::Line::new(mid.x * theta.cos() + mid.y * theta.sin(), theta);
+        assert!((a.camera.psi_deg(side.line.line()) - (own - 90.0)).abs() < 1.0);
+        next.candidates = vec![side];
+        gate.apply(&pipeline, 100.0, &mut next);
+        let kept = next.rotation.unwrap().psi_deg;
+        assert!((kept - (own + 20.0)).abs() < 1e-9, "{kept} vs {own}");
+    }
 }
