@@ -11,6 +11,7 @@
 
 use anyhow::{Context, Result};
 use opencv::imgcodecs;
+use rovvision::geometry::direction_error_deg;
 use rovvision::params::{Departures, Params};
 use rovvision::pipeline::Pipeline;
 use rovvision::pipeline::StageTimings;
@@ -78,13 +79,7 @@ fn yud(dir: &Path, verbose: bool) -> Result<()> {
             .iter()
             .filter_map(|x| x.as_f64())
             .collect();
-        let d = [vp.x - cx, vp.y - cy, f];
-        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let tn = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
-        let cos = ((d[0] * t[0] + d[1] * t[1] + d[2] * t[2]) / (n * tn))
-            .abs()
-            .min(1.0);
-        let err = cos.acos().to_degrees();
+        let err = direction_error_deg(vp, f, (cx, cy), [t[0], t[1], t[2]]);
         if verbose {
             let verticals = a.lines.iter().filter(|l| l.class.is_vertical()).count();
             eprintln!(

@@ -287,8 +287,32 @@ impl Camera {
     }
 }
 
+/// The angle, degrees in [0, 90], between the direction through image
+/// point `p` of a pinhole camera (focal length `f`, principal point
+/// (`cx`, `cy`), x right, y down, z forward) and the 3-D direction `dir`,
+/// either way along it: how far a vanishing point is from a true one.
+pub fn direction_error_deg(p: Point, f: f64, (cx, cy): (f64, f64), dir: [f64; 3]) -> f64 {
+    let d = [p.x - cx, p.y - cy, f];
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let cos = ((d[0] * dir[0] + d[1] * dir[1] + d[2] * dir[2]) / (norm(d) * norm(dir)))
+        .abs()
+        .min(1.0);
+    cos.acos().to_degrees()
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn direction_error_is_the_angle_either_way_along_the_direction() {
+        let (f, c) = (500.0, (320.0, 240.0));
+        // The principal point looks straight ahead.
+        assert!(direction_error_deg(Point::new(320.0, 240.0), f, c, [0.0, 0.0, 2.0]) < 1e-9);
+        assert!(direction_error_deg(Point::new(320.0, 240.0), f, c, [0.0, 0.0, -1.0]) < 1e-9);
+        // A point f px below the centre is 45 deg from straight ahead.
+        let e = direction_error_deg(Point::new(320.0, 740.0), f, c, [0.0, 0.0, 1.0]);
+        assert!((e - 45.0).abs() < 1e-9, "{e}");
+    }
+
     use super::*;
 
     fn camera_800() -> Camera {

@@ -361,29 +361,23 @@ fn render(
 #[test]
 fn eval_takes_each_clips_camera_from_its_truth() {
     let dir = tempfile::tempdir().unwrap();
-    let set = dir.path().join("set");
-    let s = set.to_str().unwrap();
-    let o = run(&[
-        "synth",
-        "--out",
-        s,
-        "--scenario",
+    let set = render(
+        dir.path(),
         "rotation_sweep",
-        "--frames",
-        "6",
-        "--seed",
-        "31",
-        "--width",
-        "640",
-        "--height",
-        "360",
-        "--hfov-deg",
-        "80",
-        "--tilt-deg",
-        "35",
-        "-q",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        6,
+        31,
+        &[
+            "--width",
+            "640",
+            "--height",
+            "360",
+            "--hfov-deg",
+            "80",
+            "--tilt-deg",
+            "35",
+        ],
+    );
+    let s = set.to_str().unwrap();
     let score = |extra: &[&str]| -> Value {
         let json = dir.path().join("eval.json");
         let mut args = vec!["eval", "--set", s, "--json", json.to_str().unwrap()];

@@ -8,6 +8,7 @@ mod common;
 
 use common::real_data;
 use opencv::imgcodecs;
+use rovvision::geometry::direction_error_deg;
 use rovvision::params::Params;
 use rovvision::pipeline::Pipeline;
 use rovvision::report::GuidanceLine;
@@ -121,13 +122,7 @@ fn york_urban_photographs_analyse_cleanly() {
                 .iter()
                 .map(|x| x.as_f64().unwrap())
                 .collect();
-            let d = [vp.x - cx, vp.y - cy, f];
-            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let tn = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
-            let cos = ((d[0] * t[0] + d[1] * t[1] + d[2] * t[2]) / (n * tn))
-                .abs()
-                .min(1.0);
-            errors.push(cos.acos().to_degrees());
+            errors.push(direction_error_deg(vp, f, (cx, cy), [t[0], t[1], t[2]]));
         }
     }
     errors.sort_by(f64::total_cmp);

@@ -17,10 +17,9 @@ use crate::geometry::{Camera, Point};
 use crate::stages::refine::Segment;
 use anyhow::Result;
 use opencv::core::Mat;
-use serde::Serialize;
 
 /// What one frame shows in support of its reference line.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ReferenceEvidence {
     /// The edge's visible length over the frame width.
     pub length: f64,
@@ -35,7 +34,9 @@ pub struct ReferenceEvidence {
     /// length) that disagree with the reference about the heading.
     pub rivals: usize,
     /// Near-vertical lines with an end near an end of the reference: the
-    /// module's corners.
+    /// module's corners. Not a factor of [`confidence`]: module edges on
+    /// the tuning sets had none as often as one (median 1), seabed crests
+    /// up to 5; kept as evidence the tests and a reader can see.
     pub corners: usize,
 }
 
@@ -100,12 +101,11 @@ pub fn measure(line: &ClassifiedLine, ctx: &EvidenceContext) -> Result<Candidate
     Ok(Candidate::new(*line, reference_evidence(line, ctx)?))
 }
 
+/// What the frame shows in support of `r` being a top-surface edge.
 pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<ReferenceEvidence> {
     let s = &r.segment;
     let length = s.length();
     let w = ctx.widths;
-    // The step is looked for in grey and in saturation: a yellow beam
-    // against a face in the lamp's hot-spot can match it in grey.
     // The step is looked for in grey and in saturation: a yellow beam
     // against a face in the lamp's hot-spot can match it in grey.
     let views = [
@@ -199,8 +199,9 @@ fn piece_sides(img: &Mat, s: &Segment, w: ProfileWidths) -> Result<[Option<Sides
     let (nx, ny) = (-uy, ux);
     let data = img.data_bytes()?;
     let stride = img.mat_step().first().copied().unwrap_or(0);
-    let (o0, o1) = (w.near.ceil().max(1.0) as i32, w.far.floor().max(1.0) as i32);
-    let offsets: Vec<f64> = (o0..=o1.max(o0)).map(f64::from).collect();
+    let o0 = w.near.ceil().max(1.0) as i32;
+    let o1 = (w.far.floor() as i32).max(o0);
+    let (far, k) = (o1 as f64, (o1 - o0 + 1) as f64);
     let inside = |x: f64, y: f64| x >= 0.0 && y >= 0.0 && x < cols - 0.5 && y < rows - 0.5;
     let at = |x: f64, y: f64| data[y.round() as usize * stride + x.round() as usize] as f64;
     let mut sums = [(0.0, 0.0, 0usize); PIECES];
@@ -209,16 +210,14 @@ fn piece_sides(img: &Mat, s: &Segment, w: ProfileWidths) -> Result<[Option<Sides
         let (px, py) = (s.start.x + ux * t, s.start.y + uy * t);
         let piece = ((t / length * PIECES as f64) as usize).min(PIECES - 1);
         t += 2.0;
-        let far = offsets.last().copied().unwrap_or(1.0);
         if !inside(px + nx * far, py + ny * far) || !inside(px - nx * far, py - ny * far) {
             continue;
         }
         let (mut b, mut a) = (0.0, 0.0);
-        for o in &offsets {
+        for o in (o0..=o1).map(f64::from) {
             a += at(px + nx * o, py + ny * o);
             b += at(px - nx * o, py - ny * o);
         }
-        let k = offsets.len() as f64;
         let acc = &mut sums[piece];
         acc.0 += b / k;
         acc.1 += a / k;
