@@ -642,6 +642,9 @@ impl<'a> Windows<'a> {
     }
 
     fn plates(&self, word: Rect, seeded: Option<Seeded>) -> Result<Vec<Rect>> {
+        if !self.could_hold_plate(word) {
+            return Ok(Vec::new());
+        }
         plates_in_window(
             &self.opened,
             self.ink,
@@ -651,6 +654,17 @@ impl<'a> Windows<'a> {
             seeded,
             self.rule,
         )
+    }
+
+    /// Whether a plate of at most `--label-max-area` could hold the share
+    /// [`PLATE_MIN_WORD_SHARE`] of `word` that [`WindowTest::holds_word`]
+    /// asks for. Blobs of clutter joined into a line across the frame
+    /// cannot, and their windows (the whole frame) were half the label
+    /// stage's window splitting in a cluttered random walk.
+    fn could_hold_plate(&self, word: Rect) -> bool {
+        let (w, h) = self.frame;
+        let word_area = (word.width as f64) * (word.height as f64);
+        PLATE_MIN_WORD_SHARE * word_area <= self.params.label_max_area * (w as f64) * (h as f64)
     }
 
     /// The first split, by Otsu in each word's window: the plates, and the
