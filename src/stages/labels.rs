@@ -132,10 +132,19 @@ pub fn detect_labels(
     } else {
         Vec::new()
     };
-    let mut boxes = labels_of(pre, keep_mask, cfg, Reading::GreyMinusV, &grey_model, None)?;
+    let mut boxes = labels_of(
+        pre,
+        keep_mask,
+        cfg,
+        Reading::GreyMinusV,
+        &grey_model,
+        None,
+        &outlined,
+    )?;
     if cfg.on(Departure::CastProofInk) {
         let v_model = shadow_model(pre, cfg.sizes, Reading::BlackHatV)?;
         let grey_closed = Some(&grey_model.0);
+        let known: Vec<LabelBox> = boxes.iter().chain(&outlined).copied().collect();
         for extra in labels_of(
             pre,
             keep_mask,
@@ -143,6 +152,7 @@ pub fn detect_labels(
             Reading::BlackHatV,
             &v_model,
             grey_closed,
+            &known,
         )? {
             if !boxes.iter().any(|b| overlaps(b, &extra)) {
                 boxes.push(extra);
@@ -176,7 +186,10 @@ struct Ink {
 }
 
 /// The label boxes of one reading, pass by pass: ink, text regions, word
-/// blobs, plates around them, then the words without a plate.
+/// blobs, plates around them, then the words without a plate. Words on a
+/// `known` box are that box's: whatever this reading made of them would
+/// overlap it and be dropped, so they are dropped first (the window
+/// splits around words are most of the stage's cost).
 fn labels_of(
     pre: &Preprocessed,
     keep_mask: &Mat,
@@ -184,13 +197,18 @@ fn labels_of(
     reading: Reading,
     (closed, shadowless): &(Mat, Mat),
     grey_closed: Option<&Mat>,
+    known: &[LabelBox],
 ) -> Result<Vec<LabelBox>> {
     let Some(ink) = ink_of(keep_mask, cfg, reading, closed, shadowless)? else {
         return Ok(Vec::new());
     };
     let regions = text_regions(&ink, keep_mask, cfg)?;
     let frame_area = (pre.width as f64) * (pre.height as f64);
-    let words = word_blobs(&regions, &ink.ink, cfg.params, frame_area)?;
+    let mut words = word_blobs(&regions, &ink.ink, cfg.params, frame_area)?;
+    words.retain(|w| {
+        let word = LabelBox::of(*w, 0.0);
+        !known.iter().any(|b| overlaps(b, &word))
+    });
     let (mut out, words) = if cfg.on(Departure::PlateBox) {
         plates_around(
             pre,
