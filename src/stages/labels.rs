@@ -608,10 +608,19 @@ fn within(p: &Rect, word: &Rect) -> bool {
         && p.y + p.height >= word.y + word.height
 }
 
+/// The most window pixels one reading's splits may cover, in frame areas:
+/// the worst case of the window splits, the label stage's costliest
+/// part, whatever the clutter. Words come first, then level lines, then
+/// tilted ones, so the words' own windows are the last to go. The splits
+/// of a cluttered random walk (bench-555) cover 0.9 frame areas on average.
+const WINDOW_BUDGET: f64 = 2.0;
+
 /// One frame's image to split and what its plates must show, for the
 /// windows of [`grow_plates`]'s splits.
 struct Windows<'a> {
     opened: Mat,
+    /// Window pixels still to split (see [`WINDOW_BUDGET`]).
+    budget: std::cell::Cell<f64>,
     ink: &'a Mat,
     params: &'a LabelParams,
     close: i32,
@@ -637,8 +646,10 @@ impl<'a> Windows<'a> {
         )?;
         let mut opened = Mat::default();
         imgproc::morphology_ex_def(closed, &mut opened, imgproc::MORPH_OPEN, &kernel)?;
+        let (w, h) = (closed.cols() as f64, closed.rows() as f64);
         Ok(Windows {
             opened,
+            budget: std::cell::Cell::new(WINDOW_BUDGET * w * h),
             ink,
             params,
             close: fp.close,
@@ -663,10 +674,16 @@ impl<'a> Windows<'a> {
         if !self.could_hold_plate(word) {
             return Ok(Vec::new());
         }
+        let window = self.window_of(word);
+        let cost = (window.width as f64) * (window.height as f64);
+        if cost > self.budget.get() {
+            return Ok(Vec::new());
+        }
+        self.budget.set(self.budget.get() - cost);
         plates_in_window(
             &self.opened,
             self.ink,
-            self.window_of(word),
+            window,
             word,
             self.params,
             seeded,
