@@ -22,7 +22,7 @@ fn main() -> Result<()> {
     let img = imgcodecs::imread_def(input)?;
     let pipeline = Pipeline::new(Params::default());
     let mut trace = StageImageDir::new(Path::new(out), 0);
-    let a = pipeline.analyze_traced(&img, &mut trace)?;
+    let a = pipeline.analyze_traced(&img, None, &mut trace)?;
     println!(
         "{} lines, {} labels, suggestion {}",
         a.lines.len(),

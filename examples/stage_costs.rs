@@ -29,7 +29,7 @@ fn main() -> anyhow::Result<()> {
     let rounds = 50;
     let mut timings = Timings::default();
     for _ in 0..rounds {
-        pipeline.analyze_traced(&img, &mut timings)?;
+        pipeline.analyze_traced(&img, None, &mut timings)?;
     }
     for name in StageTimings::NAMES {
         let ms = timings.0.get(name).copied().unwrap_or(0.0) * 1000.0 / rounds as f64;

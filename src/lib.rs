@@ -16,6 +16,7 @@ pub mod interrupt;
 pub mod output;
 pub mod params;
 pub mod pipeline;
+pub mod plate_track;
 pub mod report;
 pub mod resources;
 pub mod runner;

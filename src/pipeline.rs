@@ -221,11 +221,18 @@ impl Pipeline {
     /// stage at its own height); every pixel quantity in the result is in
     /// the input's pixels.
     pub fn analyze(&self, image: &Mat) -> Result<FrameAnalysis> {
-        self.analyze_traced(image, &mut NoTrace)
+        self.analyze_traced(image, None, &mut NoTrace)
     }
 
-    /// [`Pipeline::analyze`], telling `trace` what each stage saw.
-    pub fn analyze_traced(&self, image: &Mat, trace: &mut dyn Trace) -> Result<FrameAnalysis> {
+    /// [`Pipeline::analyze`], telling `trace` what each stage saw. With
+    /// `labels` (boxes in the image's pixels, carried from another frame)
+    /// the label stage does not run and the frame is analysed with them.
+    pub fn analyze_traced(
+        &self,
+        image: &Mat,
+        labels: Option<Vec<LabelBox>>,
+        trace: &mut dyn Trace,
+    ) -> Result<FrameAnalysis> {
         let started = Instant::now();
         let p = &self.params;
         let converted;
@@ -240,7 +247,9 @@ impl Pipeline {
         let label_size = scaled_size(full, p.label_height());
         // Labels at their own height are found first: no line inside a
         // label plate may be the reference edge.
-        let own_labels = if label_size == lines_size {
+        let own_labels = if let Some(given) = labels {
+            Some((given, 0.0))
+        } else if label_size == lines_size {
             None
         } else {
             let clock = Instant::now();

@@ -6,7 +6,9 @@
 //! the video's length, and no full-frame buffer is allocated per frame
 //! once the pool has warmed up.
 
-use crate::pipeline::{FrameAnalysis, Pipeline, StageImageDir};
+use crate::pipeline::{FrameAnalysis, NoTrace, Pipeline, StageImageDir};
+use crate::plate_track::PlatePatch;
+use crate::stages::labels::LabelBox;
 use crate::video::{FramePos, VideoSource};
 use anyhow::Result;
 use crossbeam_channel::{bounded, unbounded, Receiver, Sender};
@@ -70,7 +72,15 @@ pub static FRAMES_DELIVERED: std::sync::atomic::AtomicU64 = std::sync::atomic::A
 /// frames already decoded are still analysed and delivered.
 pub type StopFlag = AtomicBool;
 
+/// Consecutive frames analysed by one worker in order: the first finds
+/// label plates, the others carry them (see [`LabelCarry`]). Which frames
+/// go together depends on the frame sequence alone, so results are the
+/// same for any number of workers.
 struct Job {
+    frames: Vec<JobFrame>,
+}
+
+struct JobFrame {
     seq: u64,
     pos: FramePos,
     frame: Mat,
@@ -113,37 +123,43 @@ pub fn run_frames(
     mut consume: impl FnMut(&FrameResult) -> Result<()>,
 ) -> Result<DecodeStats> {
     let threads = opts.threads.max(1);
-    // Enough buffers for every worker to hold one, the queue to hold one
-    // per worker, and the consumer to be a frame or two behind.
-    let pool_size = 2 * threads + 2;
+    let chunk = pipeline.params().frame.label_every.max(1) as usize;
+    // Enough buffers for every worker to hold a chunk, the decoder to
+    // fill one and the queue to hold one, and the consumer to be a frame
+    // or two behind.
+    let pool_size = chunk * (threads + 2) + 2;
     let (pool_tx, pool_rx): (Sender<Mat>, Receiver<Mat>) = bounded(pool_size);
     for _ in 0..pool_size {
         pool_tx.send(Mat::default()).expect("pool has room");
     }
-    let (job_tx, job_rx) = bounded::<Job>(threads);
+    let (job_tx, job_rx) = bounded::<Job>(1);
     let (done_tx, done_rx) = unbounded::<(u64, FrameResult)>();
     let consumer_failed = AtomicBool::new(false);
 
     std::thread::scope(|scope| -> Result<DecodeStats> {
         let consumer_failed = &consumer_failed;
-        let decoder =
-            scope.spawn(move || decode_loop(source, opts, stop, consumer_failed, pool_rx, job_tx));
+        let decoder = scope.spawn(move || {
+            decode_loop(source, opts, chunk, stop, consumer_failed, pool_rx, job_tx)
+        });
         for _ in 0..threads {
             let job_rx = job_rx.clone();
             let done_tx = done_tx.clone();
             scope.spawn(move || {
-                for job in job_rx.iter() {
-                    let analysis = match job.error {
-                        Some(e) => Err(e),
-                        None => analyze_guarded(pipeline, &job.frame, job.pos.index, opts),
-                    };
-                    let result = FrameResult {
-                        pos: job.pos,
-                        frame: job.frame,
-                        analysis,
-                    };
-                    if done_tx.send((job.seq, result)).is_err() {
-                        break;
+                'jobs: for job in job_rx.iter() {
+                    let mut carry = LabelCarry::default();
+                    for f in job.frames {
+                        let analysis = match f.error {
+                            Some(e) => Err(e),
+                            None => carry.analyze(pipeline, &f.frame, f.pos.index, opts),
+                        };
+                        let result = FrameResult {
+                            pos: f.pos,
+                            frame: f.frame,
+                            analysis,
+                        };
+                        if done_tx.send((f.seq, result)).is_err() {
+                            break 'jobs;
+                        }
                     }
                 }
             });
@@ -223,16 +239,97 @@ pub fn analyse_video(
     Ok(out)
 }
 
+/// Least normalised cross-correlation of a carried plate's patch with
+/// the frame; below it (the plate turned, left the view, or the view
+/// changed) the frame finds its plates afresh. Carried plates of the
+/// tuning sets' slides match at 0.9 and above (docs/method.md, departure
+/// 55).
+pub const MIN_CARRY_SCORE: f64 = 0.6;
+
+/// Label plates found on a chunk's key frame, carried to its other frames
+/// (departure 55 `label-carry`): the label stage is the costliest, and a
+/// plate slides with the view between frames 1/30 s apart. Each plate is
+/// found again by its patch ([`PlatePatch`]); when one is not, or on the
+/// chunk's first frame, the frame finds its plates and becomes the key.
+/// A key without plates carries none: a plate coming into view is found
+/// up to `--label-every` - 1 frames late.
+#[derive(Default)]
+struct LabelCarry {
+    key: Option<Vec<(LabelBox, PlatePatch)>>,
+}
+
+impl LabelCarry {
+    fn analyze(
+        &mut self,
+        pipeline: &Pipeline,
+        frame: &Mat,
+        index: u64,
+        opts: &RunOptions,
+    ) -> std::result::Result<FrameAnalysis, String> {
+        if pipeline.params().frame.label_every <= 1 {
+            return analyze_guarded(pipeline, frame, index, opts, None);
+        }
+        let clock = std::time::Instant::now();
+        let carried = self.key.as_ref().and_then(|key| carry(key, frame));
+        let carrying = carried.is_some();
+        let mut carry_seconds = clock.elapsed().as_secs_f64();
+        let mut analysis = analyze_guarded(pipeline, frame, index, opts, carried);
+        match &mut analysis {
+            Ok(a) if !carrying => {
+                let clock = std::time::Instant::now();
+                self.key = key_of(frame, &a.labels);
+                carry_seconds += clock.elapsed().as_secs_f64();
+                a.timings.labels += carry_seconds;
+            }
+            Ok(a) => a.timings.labels += carry_seconds,
+            Err(_) => self.key = None,
+        }
+        analysis
+    }
+}
+
+/// The patches of a key frame's plates; `None` where one cannot be cut
+/// (the frame then carries nothing on).
+fn key_of(frame: &Mat, labels: &[LabelBox]) -> Option<Vec<(LabelBox, PlatePatch)>> {
+    labels
+        .iter()
+        .map(|b| {
+            let r = opencv::core::Rect::new(b.x, b.y, b.w, b.h);
+            PlatePatch::of(frame, r).ok().flatten().map(|p| (*b, p))
+        })
+        .collect()
+}
+
+/// The key's plates where they are in `frame`; `None` unless every one
+/// is found surely.
+fn carry(key: &[(LabelBox, PlatePatch)], frame: &Mat) -> Option<Vec<LabelBox>> {
+    key.iter()
+        .map(|(b, patch)| {
+            let (r, score) = patch.find_in(frame).ok().flatten()?;
+            (score >= MIN_CARRY_SCORE).then_some(LabelBox {
+                x: r.x,
+                y: r.y,
+                w: r.width,
+                h: r.height,
+                ink: b.ink,
+            })
+        })
+        .collect()
+}
+
 /// A panic in a stage is a bug, but it must cost one frame, not the run.
 fn analyze_guarded(
     pipeline: &Pipeline,
     frame: &Mat,
     index: u64,
     opts: &RunOptions,
+    labels: Option<Vec<LabelBox>>,
 ) -> std::result::Result<FrameAnalysis, String> {
     let analyse = || match &opts.debug_stages {
-        Some(dir) => pipeline.analyze_traced(frame, &mut StageImageDir::new(dir, index)),
-        None => pipeline.analyze(frame),
+        Some(dir) => {
+            pipeline.analyze_traced(frame, labels.clone(), &mut StageImageDir::new(dir, index))
+        }
+        None => pipeline.analyze_traced(frame, labels.clone(), &mut NoTrace),
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(analyse)) {
         Ok(Ok(a)) => Ok(a),
@@ -244,6 +341,7 @@ fn analyze_guarded(
 fn decode_loop(
     source: &mut VideoSource,
     opts: &RunOptions,
+    chunk: usize,
     stop: &StopFlag,
     consumer_failed: &AtomicBool,
     pool: Receiver<Mat>,
@@ -252,6 +350,7 @@ fn decode_loop(
     let mut stats = DecodeStats::default();
     let mut considered = 0u64;
     let mut seq = 0u64;
+    let mut frames = Vec::with_capacity(chunk);
     let stride = opts.stride.max(1);
     loop {
         if stop.load(Ordering::SeqCst) || consumer_failed.load(Ordering::SeqCst) {
@@ -288,19 +387,81 @@ fn decode_loop(
             Ok(false) => Some(format!("frame {} could not be decoded", pos.index)),
             Err(e) => Some(format!("frame {} could not be decoded: {e:#}", pos.index)),
         };
-        if jobs
-            .send(Job {
-                seq,
-                pos,
-                frame,
-                error,
-            })
-            .is_err()
+        frames.push(JobFrame {
+            seq,
+            pos,
+            frame,
+            error,
+        });
+        seq += 1;
+        if frames.len() >= chunk
+            && jobs
+                .send(Job {
+                    frames: std::mem::take(&mut frames),
+                })
+                .is_err()
         {
             stats.stopped = true;
-            break;
+            return stats;
         }
-        seq += 1;
+    }
+    // Frames already decoded are analysed, however the run ended.
+    if !frames.is_empty() && jobs.send(Job { frames }).is_err() {
+        stats.stopped = true;
     }
     stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::core::{Rect, Scalar, CV_8UC3};
+    use opencv::imgproc;
+
+    /// A dark frame with a light plate carrying dark strokes at `(x, y)`.
+    fn frame_with_plate(x: i32, y: i32) -> Mat {
+        let mut m = Mat::new_rows_cols_with_default(360, 640, CV_8UC3, Scalar::all(50.0)).unwrap();
+        let plate = Rect::new(x, y, 110, 36);
+        imgproc::rectangle(&mut m, plate, Scalar::all(190.0), -1, imgproc::LINE_8, 0).unwrap();
+        for (i, h) in [26, 16, 26, 20].iter().enumerate() {
+            let r = Rect::new(x + 10 + 24 * i as i32, y + 5, 8, *h);
+            imgproc::rectangle(&mut m, r, Scalar::all(30.0), -1, imgproc::LINE_8, 0).unwrap();
+        }
+        m
+    }
+
+    fn plate_box(x: i32, y: i32) -> LabelBox {
+        LabelBox {
+            x,
+            y,
+            w: 110,
+            h: 36,
+            ink: 0.2,
+        }
+    }
+
+    #[test]
+    fn a_carried_plate_moves_with_the_view_and_keeps_its_ink() {
+        let key = key_of(&frame_with_plate(200, 120), &[plate_box(200, 120)]).unwrap();
+        let moved = carry(&key, &frame_with_plate(226, 104)).unwrap();
+        assert_eq!(moved.len(), 1);
+        let b = moved[0];
+        assert!((b.x - 226).abs() <= 2 && (b.y - 104).abs() <= 2, "{b:?}");
+        assert_eq!((b.w, b.h, b.ink), (110, 36, 0.2));
+    }
+
+    #[test]
+    fn a_plate_not_found_again_carries_nothing_and_a_key_without_plates_carries_none() {
+        let key = key_of(&frame_with_plate(200, 120), &[plate_box(200, 120)]).unwrap();
+        let gone = Mat::new_rows_cols_with_default(360, 640, CV_8UC3, Scalar::all(50.0)).unwrap();
+        assert!(
+            carry(&key, &gone).is_none(),
+            "the frame must find its plates afresh"
+        );
+        let empty_key = key_of(&gone, &[]).unwrap();
+        assert_eq!(
+            carry(&empty_key, &frame_with_plate(200, 120)),
+            Some(Vec::new())
+        );
+    }
 }

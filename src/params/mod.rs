@@ -45,6 +45,12 @@ param_group! {
         /// Rows for the label stage alone (small text reads better with
         /// more; 0 = native). Default: as --analysis-height.
         label_height: Option<u32> = None, Check::ZeroOrAtLeast(64.0), Scaling::Fixed, "rows";
+        /// On video, find label plates afresh on every N-th analysed frame
+        /// and carry them to the frames between by the image's shift
+        /// (phase correlation); a frame whose shift is unsure finds them
+        /// afresh. A plate that comes into view is found up to N-1 frames
+        /// late. 1 = every frame (stills always).
+        label_every: u32 = 3, Check::AtLeast(1.0), Scaling::Fixed, "frames";
         /// Use pixel sizes as given instead of scaling them with the frame
         /// height.
         no_scale: bool = false, Check::Flag, Scaling::Fixed, "";
