@@ -1,6 +1,7 @@
 //! The per-frame pipeline: chains the stages and yields one analysis.
 
 use crate::geometry::{Camera, PixelScale, Point};
+use crate::imaging::edge_index::EdgeIndex;
 use crate::imaging::segments::GradientSegment;
 use crate::params::{Departure, FrameSizes, Params};
 use crate::stages::classify::{classify_merged, EdgeEvidence};
@@ -352,8 +353,9 @@ impl Pipeline {
             },
         );
         let refined = p.departures.on(Departure::RefineLines);
-        let edge_points = if refined { edges.points()? } else { Vec::new() };
-        let observed = |pt: Point| visible(&line_mask, pt);
+        let edge_points = EdgeIndex::new(if refined { edges.points()? } else { Vec::new() });
+        let mask_view = MaskView::of(&line_mask)?;
+        let observed = |pt: Point| mask_view.visible(pt);
         let evidence = self.evidence(&edge_points, &fp, &observed);
         let evidence = refined.then_some(&evidence);
         let lines = classify_merged(&merged, evidence, (w as f64, h as f64));
@@ -424,7 +426,7 @@ impl Pipeline {
     /// detector could see.
     fn evidence<'a>(
         &self,
-        points: &'a [Point],
+        points: &'a EdgeIndex,
         fp: &FrameSizes,
         observed: &'a dyn Fn(Point) -> bool,
     ) -> EdgeEvidence<'a> {
@@ -571,13 +573,37 @@ struct Guidance {
 
 /// Whether `pt` lies in the frame where `mask` is set (visible to the
 /// edge detector).
-fn visible(mask: &Mat, pt: Point) -> bool {
-    let (x, y) = (pt.x.round(), pt.y.round());
-    x >= 0.0
-        && y >= 0.0
-        && x < mask.cols() as f64
-        && y < mask.rows() as f64
-        && mask.at_2d::<u8>(y as i32, x as i32).is_ok_and(|v| *v > 0)
+/// An 8-bit mask read in place: refinement asks it about every 2 px of
+/// every gap along every line, and a bounds-checked call into OpenCV per
+/// question was most of the line stages' cost on a textured seabed.
+struct MaskView<'a> {
+    bytes: &'a [u8],
+    cols: usize,
+    rows: usize,
+}
+
+impl<'a> MaskView<'a> {
+    fn of(mask: &'a Mat) -> Result<MaskView<'a>> {
+        anyhow::ensure!(
+            mask.typ() == opencv::core::CV_8UC1 && mask.is_continuous(),
+            "the line mask must be a continuous 8-bit image"
+        );
+        Ok(MaskView {
+            bytes: mask.data_bytes()?,
+            cols: mask.cols().max(0) as usize,
+            rows: mask.rows().max(0) as usize,
+        })
+    }
+
+    /// Whether the pixel nearest `pt` is set (false outside the mask).
+    fn visible(&self, pt: Point) -> bool {
+        let (x, y) = (pt.x.round(), pt.y.round());
+        x >= 0.0
+            && y >= 0.0
+            && (x as usize) < self.cols
+            && (y as usize) < self.rows
+            && self.bytes[y as usize * self.cols + x as usize] > 0
+    }
 }
 
 /// Refinement keeps Hough's line when fewer edge pixels than this (or half

@@ -5,6 +5,7 @@
 
 pub mod border;
 pub mod components;
+pub mod edge_index;
 pub mod filters;
 pub mod grain;
 pub mod histogram;

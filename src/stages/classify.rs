@@ -3,6 +3,7 @@
 use super::merge::MergedLine;
 use super::refine::{refine, RefineConfig, Segment};
 use crate::geometry::{Line, Point};
+use crate::imaging::edge_index::EdgeIndex;
 use serde::Serialize;
 
 /// Class 1-3: near-horizontal (top-surface edges); 4-6: near-vertical.
@@ -69,7 +70,7 @@ impl ClassifiedLine {
 /// The edge pixels that merged lines are refined on (departure
 /// `refine-lines`), and where the edge detector could see.
 pub struct EdgeEvidence<'a> {
-    pub points: &'a [Point],
+    pub points: &'a EdgeIndex,
     pub config: RefineConfig,
     /// The frame, px.
     pub size: (f64, f64),

@@ -8,6 +8,7 @@
 //! reference edge, not of an infinite line.
 
 use crate::geometry::{orientation_difference, Line, Point};
+use crate::imaging::edge_index::EdgeIndex;
 
 /// A line with the extent of its longest run of supporting edge pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,23 +116,11 @@ fn longest_run(
     near[best.0..best.1].iter().map(|e| e.1).collect()
 }
 
-/// Edge pixels that any pass of [`refine`] can use: those within `band`
-/// of the input line. The fits stay within a few pixels of the run they
-/// were fitted to, so one scan of all pixels per line is enough.
-fn candidates(line: &Line, edges: &[Point], band: f64) -> Vec<Point> {
-    let (c, s) = line.normal();
-    edges
-        .iter()
-        .filter(|p| (p.x * c + p.y * s - line.rho).abs() <= band)
-        .copied()
-        .collect()
-}
-
 /// Refines one line; falls back to the line clipped to the image.
 /// `observed` says whether a pixel was visible to the edge detector.
 pub fn refine(
     line: &Line,
-    edges: &[Point],
+    edges: &EdgeIndex,
     cfg: &RefineConfig,
     width: f64,
     height: f64,
@@ -156,7 +145,9 @@ pub fn refine(
     // length; the band also covers that, so the subset loses nothing the
     // passes would have used on frames up to ~2000 px.
     let band = cfg.tolerance_px * 4.0 + width.hypot(height) * cfg.max_turn_rad.tan();
-    let edges = &candidates(line, edges, band)[..];
+    // The edge pixels any pass can use: the fits stay within a few pixels
+    // of the run they were fitted to.
+    let edges = &edges.near_line(line, band)[..];
     for tol in [
         cfg.tolerance_px * 2.0,
         cfg.tolerance_px * 1.5,
@@ -260,7 +251,9 @@ mod tests {
             .collect();
         // Hough's 1-degree bins put the line near theta = 85 deg.
         let hough = Line::new(truth.rho + 1.0, 85f64.to_radians());
-        let seg = refine(&hough, &edges, &CFG, 1280.0, 720.0, &|_| true);
+        let seg = refine(&hough, &EdgeIndex::new(edges), &CFG, 1280.0, 720.0, &|_| {
+            true
+        });
         assert!(seg.support > 700);
         assert!(
             orientation_difference(seg.line.orientation(), truth.orientation()) < 0.002,
@@ -278,7 +271,7 @@ mod tests {
         edges.extend((600..640).map(|x| Point::new(x as f64, 200.0)));
         let seg = refine(
             &Line::new(200.0, std::f64::consts::FRAC_PI_2),
-            &edges,
+            &EdgeIndex::new(edges),
             &CFG,
             1280.0,
             720.0,
@@ -295,7 +288,7 @@ mod tests {
         let masked = |p: Point| !(400.0..500.0).contains(&p.x);
         let seg = refine(
             &Line::new(200.0, std::f64::consts::FRAC_PI_2),
-            &edges,
+            &EdgeIndex::new(edges),
             &CFG,
             1280.0,
             720.0,
@@ -310,7 +303,7 @@ mod tests {
     fn too_little_support_keeps_the_hough_line() {
         let edges = vec![Point::new(10.0, 10.0)];
         let l = Line::new(300.0, 0.0);
-        let seg = refine(&l, &edges, &CFG, 640.0, 480.0, &|_| true);
+        let seg = refine(&l, &EdgeIndex::new(edges), &CFG, 640.0, 480.0, &|_| true);
         assert_eq!(seg.support, 0);
         assert_eq!(seg.line, l);
         assert!((seg.length() - 480.0).abs() < 1e-6);

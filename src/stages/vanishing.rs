@@ -517,7 +517,9 @@ pub fn vanishing_point(
     if !robust {
         return least_squares_intersection(verticals.iter().map(|v| &v.line));
     }
-    let vp = vertical_vanishing_point(&verticals, camera)?;
+    // Hypotheses from the strongest lines only, as for the segments: all
+    // pairs of a textured frame's few hundred lines would cost their cube.
+    let vp = vertical_point_of(&verticals, camera, VP_HYPOTHESIS_SEGMENTS)?;
     let Some(evidence) = evidence else {
         return Some(vp);
     };
