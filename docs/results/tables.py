@@ -137,3 +137,59 @@ if any(load(f) for _, f, _ in HELDOUT):
         for tag, e in (("start", start), ("now", now)):
             rows.append(["all", tag] + held_row(e["overall"]))
         print(md(["family", "build"] + HELD_METRICS, rows))
+
+# Speed in clutter (issue 20): per clip, the build at the start of the
+# issue, the current one, the current one with the label stage on every
+# frame, one `bench` run each back to back, and the thesis's listing
+# (scripts/thesis_listing.py) on the same clip.
+SPEED20 = [  # (clip name, what it is)
+    ("fixture", "fixtures/module_sweep.mp4, 720p, clean, 48 frames"),
+    ("clutter-720p", "random walk, seed 555, 720p, 120 frames"),
+    ("seabed-720p", "open water over a seabed, seed 555, 720p, 120 frames"),
+    ("clutter-1080p", "random walk, seed 556, 1080p hfov 70, 120 frames"),
+]
+
+
+def guide_pass(b):
+    return next(p for p in b["passes"] if p["name"] == "guide")
+
+
+if any(load(f"bench20-{c}.json") for c, _ in SPEED20):
+    print("\n### Speed in clutter (issue 20)\n")
+    rows, stages = [], []
+    for clip, what in SPEED20:
+        listing = load(f"bench20-{clip}-listing.json")
+        for tag, suffix in (("start", "-start"), ("now", ""), ("now, labels every frame", "-every-frame")):
+            b = load(f"bench20-{clip}{suffix}.json")
+            if not b:
+                continue
+            g = guide_pass(b)
+            over_listing = f"{g['fps'] / listing['fps']:.1f}x" if listing else "-"
+            rows.append([clip, tag, f"{b['decode_fps']:.0f}", f"{g['fps']:.1f}",
+                         f"{b['guide_over_decode']:.2f}", over_listing,
+                         f"{g['cpu_ms_per_frame']:.1f}", f"{g['peak_rss_mb']:.0f}"])
+            stages.append((f"{clip} {tag}", g["stage_ms"]))
+        if listing:
+            rows.append([clip, "thesis listing (Python)", f"{listing['decode_only_fps']:.0f}",
+                         f"{listing['fps']:.1f}", f"{listing['fps'] / listing['decode_only_fps']:.2f}",
+                         "1.0x", f"{1000 * listing['cpu_s'] / listing['frames']:.1f}", "-"])
+    print(md(["clip", "build", "decode-only frames/s", "frames/s", "x decode-only",
+              "x thesis listing", "CPU ms/frame", "peak MB"], rows))
+    print()
+    order = list(stages[0][1])
+    print(md(["stage (wall ms per frame, per worker)"] + [s[0] for s in stages],
+             [[s] + [f"{c[1][s]:.2f}" for c in stages] for s in order]))
+    print()
+    for clip, what in SPEED20:
+        print(f"- `{clip}`: {what}")
+
+HELDOUT20 = ["9201", "9202", "9203-cam", "9204-hd"]
+if any(load(f"heldout20-{s}-fast.json") for s in HELDOUT20):
+    print("\n### Label carry against the label stage on every frame (issue 20)\n")
+    rows = []
+    for s in HELDOUT20:
+        for tag, suffix in (("every frame", "slow"), ("carried (default)", "fast")):
+            e = load(f"heldout20-{s}-{suffix}.json")
+            if e:
+                rows.append([s, tag] + held_row(e["overall"]))
+    print(md(["set", "labels"] + HELD_METRICS, rows))
