@@ -3,7 +3,7 @@
 # A quick no-op when they are already present; needs root (or sudo) otherwise.
 set -euo pipefail
 
-packages=(build-essential pkg-config clang libclang-dev libopencv-dev ffmpeg)
+packages=(build-essential pkg-config clang libclang-dev libopencv-dev ffmpeg tesseract-ocr-eng)
 
 missing=()
 for p in "${packages[@]}"; do

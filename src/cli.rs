@@ -336,8 +336,19 @@ pub struct AnalysisArgs {
 
 impl AnalysisArgs {
     /// The parameters the options give (not yet validated).
+    /// `--read-text` without Tesseract's model is turned off, said once on
+    /// stderr: the run goes on without reading (its summary's options say
+    /// `read_text: false`).
     pub fn params(&self) -> Params {
-        self.params.clone()
+        let mut params = self.params.clone();
+        if params.labels.read_text {
+            if let Some(why) = rovvision::stages::plate_text::unavailable() {
+                static SAID: std::sync::Once = std::sync::Once::new();
+                SAID.call_once(|| eprintln!("rovvision: warning: {why}; going on without reading"));
+                params.labels.read_text = false;
+            }
+        }
+        params
     }
 
     /// Whether the camera (`--hfov-deg` or `--tilt-deg`) was given on the

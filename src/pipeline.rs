@@ -12,6 +12,7 @@ use crate::stages::interference::interference_mask;
 use crate::stages::labels::{detect_labels, LabelBox, LabelConfig};
 use crate::stages::merge::{merge_duplicates, MergeTolerance};
 use crate::stages::overlay::overlay_mask;
+use crate::stages::plate_text::read_plate;
 use crate::stages::preprocess::{preprocess, to_bgr8, Preprocessed};
 use crate::stages::refine::{RefineConfig, Segment};
 use crate::stages::rotation::{
@@ -248,6 +249,7 @@ impl Pipeline {
         let label_size = scaled_size(full, p.label_height());
         // Labels at their own height are found first: no line inside a
         // label plate may be the reference edge.
+        let carried = labels.is_some();
         let own_labels = if let Some(given) = labels {
             Some((given, 0.0))
         } else if label_size == lines_size {
@@ -272,6 +274,13 @@ impl Pipeline {
         if let Some((labels, seconds)) = own_labels {
             a.labels = labels;
             a.timings.labels += seconds;
+        }
+        if p.labels.read_text && !carried {
+            let clock = Instant::now();
+            for label in &mut a.labels {
+                label.text = read_plate(bgr, label)?;
+            }
+            a.timings.labels += clock.elapsed().as_secs_f64();
         }
         for (name, seconds) in StageTimings::NAMES.iter().zip(a.timings.values()) {
             trace.timing(name, seconds);
@@ -707,6 +716,7 @@ mod tests {
                 w: label.width,
                 h: label.height,
                 ink: 0.0,
+                text: None,
             };
             within_box(s, &b, 4.0)
         };

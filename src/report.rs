@@ -111,6 +111,12 @@ pub struct TranslationJson {
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct LabelJson {
     pub bbox: [i32; 4],
+    /// The plate's text; null where it was not read (`--read-text` off)
+    /// or not read surely.
+    #[serde(default)]
+    pub text: Option<String>,
+    #[serde(default)]
+    pub text_confidence: Option<f64>,
 }
 
 impl GuidanceLine {
@@ -166,7 +172,11 @@ impl GuidanceLine {
             labels: a
                 .labels
                 .iter()
-                .map(|l| LabelJson { bbox: l.bbox() })
+                .map(|l| LabelJson {
+                    bbox: l.bbox(),
+                    text: l.text.map(|t| t.as_str().to_string()),
+                    text_confidence: l.text.map(|t| round(t.confidence, 3)),
+                })
                 .collect(),
             suggestion: a.suggestion,
             reference_from_track: a.reference_from_track,
@@ -222,6 +232,8 @@ mod tests {
             }),
             labels: vec![LabelJson {
                 bbox: [10, 20, 30, 40],
+                text: None,
+                text_confidence: None,
             }],
             suggestion: Suggestion::RotateLeft,
             reference_from_track: true,

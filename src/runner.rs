@@ -312,6 +312,7 @@ fn carry(key: &[(LabelBox, PlatePatch)], frame: &Mat) -> Option<Vec<LabelBox>> {
                 w: r.width,
                 h: r.height,
                 ink: b.ink,
+                text: b.text,
             })
         })
         .collect()
@@ -437,6 +438,7 @@ mod tests {
             w: 110,
             h: 36,
             ink: 0.2,
+            text: None,
         }
     }
 

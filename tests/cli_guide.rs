@@ -338,3 +338,31 @@ fn guide_writes_a_timeline_and_a_self_contained_report() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["outputs"]["report"], "report.html");
 }
+
+#[test]
+fn read_text_without_the_model_says_so_once_and_runs_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(common::bin())
+        .env("TESSDATA_PREFIX", dir.path())
+        .args([
+            "guide",
+            fixture("module_sweep.mp4").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--png-every",
+            "0",
+            "--read-text",
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.matches("tesseract-ocr-eng").count(), 1, "{err}");
+    let frames: Vec<Value> = read_jsonl(&out.join("guidance.jsonl"));
+    assert!(frames
+        .iter()
+        .flat_map(|f| f["labels"].as_array().unwrap())
+        .all(|l| l["text"].is_null()));
+}

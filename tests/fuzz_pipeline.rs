@@ -319,13 +319,16 @@ fn assert_finite(a: &FrameAnalysis) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-/// Nulls only where the format allows them (the optional top-level objects).
+/// Nulls only where the format allows them (the optional top-level
+/// objects, a label's text and its confidence).
 fn assert_no_stray_null(v: &Value, path: &str) -> Result<(), TestCaseError> {
     match v {
         Value::Null => prop_assert!(
             ["rotation", "maneuver", "vanishing_point", "translation"]
                 .iter()
-                .any(|k| path == format!(".{k}")),
+                .any(|k| path == format!(".{k}"))
+                || (path.starts_with(".labels[")
+                    && (path.ends_with("].text") || path.ends_with("].text_confidence"))),
             "null at {}",
             path
         ),

@@ -174,6 +174,13 @@ param_group! {
         label_min_aspect: f64 = 1.2, Check::NonNegative, Scaling::Fixed, "ratio";
         /// Largest label box aspect (width / height).
         label_max_aspect: f64 = 10.0, Check::NonNegative, Scaling::Fixed, "ratio";
+        /// Read each label plate's text (Tesseract 5 through OpenCV; needs
+        /// the Debian package tesseract-ocr-eng): labels[].text and
+        /// text_confidence, null where the reading is not sure or not a
+        /// tag (letters, an optional dash or space, digits). On video only
+        /// the frames that find their plates read them; carried plates
+        /// keep their text.
+        read_text: bool = false, Check::Flag, Scaling::Fixed, "";
         /// Masked frame border of the label stage, px: the lines' 10 px
         /// erased the text of plates cut by the frame's edge; the closing
         /// needs no more than a pixel or two of margin.

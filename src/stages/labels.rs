@@ -31,6 +31,41 @@ pub struct LabelBox {
     pub h: i32,
     /// Fraction of the box covered by text ink.
     pub ink: f64,
+    /// The plate's text where it was read surely (`stages::plate_text`).
+    #[serde(skip)]
+    pub text: Option<PlateText>,
+}
+
+/// Longest text a plate may carry (issue 19's plates: 2-6 characters).
+pub const MAX_TEXT_LEN: usize = 12;
+
+/// A plate's text and how sure the reading is (0 to 1), stored inline so
+/// that a label box stays a plain value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlateText {
+    bytes: [u8; MAX_TEXT_LEN],
+    len: u8,
+    pub confidence: f64,
+}
+
+impl PlateText {
+    /// `None` for an empty, too long or non-ASCII text.
+    pub fn new(text: &str, confidence: f64) -> Option<PlateText> {
+        if text.is_empty() || text.len() > MAX_TEXT_LEN || !text.is_ascii() {
+            return None;
+        }
+        let mut bytes = [0u8; MAX_TEXT_LEN];
+        bytes[..text.len()].copy_from_slice(text.as_bytes());
+        Some(PlateText {
+            bytes,
+            len: text.len() as u8,
+            confidence,
+        })
+    }
+
+    pub fn as_str(&self) -> &str {
+        std::str::from_utf8(&self.bytes[..self.len as usize]).unwrap_or("")
+    }
 }
 
 impl LabelBox {
@@ -42,6 +77,7 @@ impl LabelBox {
             w: r.width,
             h: r.height,
             ink,
+            text: None,
         }
     }
 
@@ -61,6 +97,7 @@ impl LabelBox {
             w: (x1 - x0).max(1),
             h: (y1 - y0).max(1),
             ink: self.ink,
+            text: self.text,
         }
     }
 }
@@ -504,6 +541,7 @@ fn text_boxes(
             w: x1 - x0,
             h: y1 - y0,
             ink: ink_fraction,
+            text: None,
         });
     }
     Ok(out)

@@ -11,6 +11,7 @@ pub mod interference;
 pub mod labels;
 pub mod merge;
 pub mod overlay;
+pub mod plate_text;
 pub mod preprocess;
 pub mod profile;
 pub mod refine;
@@ -21,7 +22,7 @@ pub mod vanishing;
 
 /// The stages in the order the pipeline runs them (the module list above
 /// is sorted by rustfmt). A stage may use the stages before it.
-pub const ORDER: [&str; 15] = [
+pub const ORDER: [&str; 16] = [
     "preprocess",
     "overlay",
     "interference",
@@ -31,6 +32,7 @@ pub const ORDER: [&str; 15] = [
     "refine",
     "classify",
     "labels",
+    "plate_text",
     "profile",
     "rotation",
     "confidence",

@@ -355,6 +355,7 @@ mod tests {
             w: 200,
             h: 60,
             ink: 0.2,
+            text: None,
         };
         let seg = |a: Point, c: Point| Segment {
             line: Line::through(a, c),

@@ -1,0 +1,362 @@
+//! The text of a label plate (issue 21): the plate's crop from the full
+//! frame, levelled, scaled to a fixed text height and binarised, read as
+//! one line by Tesseract 5 (OpenCV's `text` module, LSTM engine, a
+//! whitelist of capitals, digits, dash and space), and kept only where it
+//! is a tag (letters, an optional dash or space, digits) read surely.
+//! Not sure means no text: a wrong valve name is worse than none.
+
+use super::labels::{LabelBox, PlateText};
+use anyhow::{anyhow, Result};
+use opencv::core::{self, Mat, Rect, Scalar, Size, Vector};
+use opencv::imgproc;
+use opencv::prelude::*;
+use opencv::text::OCRTesseract;
+use std::cell::RefCell;
+
+/// What Tesseract may answer: the tags' alphabet.
+const WHITELIST: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789- ";
+
+/// Tesseract's page segmentation "one line of text".
+const SINGLE_LINE: i32 = 7;
+
+/// OpenCV's component level "text line": the word level answered 0 for
+/// some lines read right.
+const TEXT_LINE: i32 = 1;
+
+/// Tesseract's LSTM engine (the Debian model is the fast LSTM one).
+const LSTM_ONLY: i32 = 1;
+
+/// Height the plate's crop is scaled to, px: text about half of it,
+/// where Tesseract reads drawn tags without fail (16 px text and up).
+pub const PLATE_HEIGHT_PX: f64 = 64.0;
+
+/// Least confidence (Tesseract's line confidence over 100) for a text to
+/// be given. On drawn tags, level and turned 3-20 deg, correct reads
+/// scored 0.90-0.96 and the wrong ones 0.43-0.73 (`HV07` read `HVO7`);
+/// tags with a dash often score under 0.7 even when read right, and are
+/// given up.
+pub const MIN_TEXT_CONFIDENCE: f64 = 0.8;
+
+/// A plate shorter than this in the frame is not read, px: its text is
+/// under 8 px, where Tesseract guesses.
+pub const MIN_PLATE_PX: i32 = 16;
+
+/// Whether `text` is a tag: 1-4 letters, an optional `-` or space, 1-4
+/// digits (`HV-07`, `PV 01`, `CV88`, `P-2`).
+pub fn is_tag(text: &str) -> bool {
+    let b = text.as_bytes();
+    let letters = b.iter().take_while(|c| c.is_ascii_uppercase()).count();
+    let rest = &b[letters..];
+    let rest = match rest.first() {
+        Some(b'-') | Some(b' ') => &rest[1..],
+        _ => rest,
+    };
+    (1..=4).contains(&letters)
+        && (1..=4).contains(&rest.len())
+        && rest.iter().all(|c| c.is_ascii_digit())
+}
+
+/// The English model Tesseract needs, where Debian's `tesseract-ocr-eng`
+/// puts it; `TESSDATA_PREFIX` overrides.
+pub fn model_path() -> std::path::PathBuf {
+    match std::env::var_os("TESSDATA_PREFIX") {
+        Some(dir) => std::path::Path::new(&dir).join("eng.traineddata"),
+        None => std::path::PathBuf::from("/usr/share/tesseract-ocr/5/tessdata/eng.traineddata"),
+    }
+}
+
+/// Why plates cannot be read on this machine, or `None` when they can.
+pub fn unavailable() -> Option<String> {
+    let model = model_path();
+    (!model.is_file()).then(|| {
+        format!(
+            "plate text is not read: Tesseract's English model {} is missing (install the Debian package tesseract-ocr-eng)",
+            model.display()
+        )
+    })
+}
+
+thread_local! {
+    /// One Tesseract per thread: an instance is not shared between
+    /// workers, and creating one costs ~50 ms.
+    static READER: RefCell<Option<core::Ptr<OCRTesseract>>> = const { RefCell::new(None) };
+}
+
+/// Reads `plate` (frame px) in `frame` (BGR 8-bit, full resolution).
+pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
+    let r =
+        Rect::new(plate.x, plate.y, plate.w, plate.h) & Rect::new(0, 0, frame.cols(), frame.rows());
+    if r.height < MIN_PLATE_PX || r.width < MIN_PLATE_PX {
+        return Ok(None);
+    }
+    let Some(mut line) = levelled_text(&Mat::roi(frame, r)?.try_clone()?)? else {
+        return Ok(None);
+    };
+    let (text, confidence) = READER.with(|cell| -> Result<(String, f64)> {
+        let mut cell = cell.borrow_mut();
+        if cell.is_none() {
+            if let Some(why) = unavailable() {
+                return Err(anyhow!(why));
+            }
+            let dir = model_path();
+            let dir = dir.parent().map(|d| d.to_path_buf());
+            *cell = Some(OCRTesseract::create(
+                dir,
+                Some("eng"),
+                Some(WHITELIST),
+                LSTM_ONLY,
+                SINGLE_LINE,
+            )?);
+        }
+        let ocr = cell.as_mut().expect("created above");
+        let mut text = String::new();
+        let mut confidences: Vector<f32> = Vector::new();
+        ocr.run_multiple(
+            &mut line,
+            &mut text,
+            None,
+            None,
+            Some(&mut confidences),
+            TEXT_LINE,
+        )?;
+        let least = confidences
+            .iter()
+            .fold(f64::INFINITY, |m, c| m.min(c as f64));
+        Ok((
+            text,
+            if least.is_finite() {
+                least / 100.0
+            } else {
+                0.0
+            },
+        ))
+    })?;
+    let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    if confidence < MIN_TEXT_CONFIDENCE || !is_tag(&text) {
+        return Ok(None);
+    }
+    Ok(PlateText::new(&text, confidence))
+}
+
+/// The plate's crop made a level, black-on-white line of text
+/// [`PLATE_HEIGHT_PX`] tall with a white margin: the bright plate's
+/// turned rectangle (Otsu's bright class, its largest part) is rotated
+/// level and cut out; `None` where no plate stands out in the crop.
+fn levelled_text(crop: &Mat) -> Result<Option<Mat>> {
+    let mut grey = Mat::default();
+    imgproc::cvt_color_def(crop, &mut grey, imgproc::COLOR_BGR2GRAY)?;
+    let mut bright = Mat::default();
+    imgproc::threshold(
+        &grey,
+        &mut bright,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )?;
+    let mut contours: Vector<Vector<core::Point>> = Vector::new();
+    imgproc::find_contours_def(
+        &bright,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_SIMPLE,
+    )?;
+    let Some(plate) = contours.iter().max_by(|a, b| {
+        let (aa, ab) = (
+            imgproc::contour_area_def(a).unwrap_or(0.0),
+            imgproc::contour_area_def(b).unwrap_or(0.0),
+        );
+        aa.total_cmp(&ab)
+    }) else {
+        return Ok(None);
+    };
+    let area = imgproc::contour_area_def(&plate)?;
+    if area < 0.3 * (crop.cols() * crop.rows()) as f64 {
+        return Ok(None);
+    }
+    let turned = imgproc::min_area_rect(&plate)?;
+    let (mut w, mut h, mut angle) = (turned.size.width, turned.size.height, turned.angle);
+    if w < h {
+        std::mem::swap(&mut w, &mut h);
+        angle += 90.0;
+    }
+    if angle > 45.0 {
+        angle -= 180.0;
+    }
+    let scale = PLATE_HEIGHT_PX / (h.max(1.0) as f64);
+    let mut rotation = imgproc::get_rotation_matrix_2d(turned.center, angle as f64, scale)?;
+    // Centre the plate in the output.
+    let out = Size::new((w as f64 * scale).round() as i32, PLATE_HEIGHT_PX as i32);
+    *rotation.at_2d_mut::<f64>(0, 2)? += out.width as f64 / 2.0 - turned.center.x as f64;
+    *rotation.at_2d_mut::<f64>(1, 2)? += out.height as f64 / 2.0 - turned.center.y as f64;
+    let mut level = Mat::default();
+    imgproc::warp_affine(
+        &grey,
+        &mut level,
+        &rotation,
+        out,
+        imgproc::INTER_LINEAR,
+        core::BORDER_REPLICATE,
+        Scalar::default(),
+    )?;
+    let mut ink = Mat::default();
+    imgproc::threshold(
+        &level,
+        &mut ink,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )?;
+    // The plate's rim and the surface at its corners become black frame
+    // lines that Tesseract reads as "I" or "1": a white margin covers a
+    // tenth of the height at each side.
+    let rim = (0.1 * PLATE_HEIGHT_PX) as i32;
+    imgproc::rectangle(
+        &mut ink,
+        Rect::new(0, 0, out.width, out.height),
+        Scalar::all(255.0),
+        2 * rim,
+        imgproc::LINE_8,
+        0,
+    )?;
+    let mut padded = Mat::default();
+    let pad = (0.25 * PLATE_HEIGHT_PX) as i32;
+    core::copy_make_border(
+        &ink,
+        &mut padded,
+        pad,
+        pad,
+        pad,
+        pad,
+        core::BORDER_CONSTANT,
+        Scalar::all(255.0),
+    )?;
+    Ok(Some(padded))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dark surface with a light plate carrying `text`, turned by
+    /// `turn_deg`, `text_px` tall.
+    fn plate_frame(text: &str, turn_deg: f64, text_px: f64) -> (Mat, LabelBox) {
+        let scale = text_px / 22.0;
+        let (tw, th) = (
+            (text.len() as f64 * 20.0 * scale) as i32 + 40,
+            (text_px * 2.0) as i32,
+        );
+        let mut plate = Mat::new_rows_cols_with_default(
+            th,
+            tw,
+            core::CV_8UC3,
+            Scalar::new(40.0, 200.0, 220.0, 0.0),
+        )
+        .unwrap();
+        imgproc::put_text(
+            &mut plate,
+            text,
+            core::Point::new(20, (th as f64 * 0.5 + text_px * 0.5) as i32),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            scale,
+            Scalar::all(20.0),
+            (2.0 * scale).max(1.0) as i32,
+            imgproc::LINE_AA,
+            false,
+        )
+        .unwrap();
+        let side = tw.max(th) * 2;
+        let mut frame =
+            Mat::new_rows_cols_with_default(side, side, core::CV_8UC3, Scalar::all(60.0)).unwrap();
+        let at = Rect::new((side - tw) / 2, (side - th) / 2, tw, th);
+        plate
+            .copy_to(&mut Mat::roi_mut(&mut frame, at).unwrap())
+            .unwrap();
+        let centre = core::Point2f::new(side as f32 / 2.0, side as f32 / 2.0);
+        let m = imgproc::get_rotation_matrix_2d(centre, turn_deg, 1.0).unwrap();
+        let mut turned = Mat::default();
+        imgproc::warp_affine(
+            &frame,
+            &mut turned,
+            &m,
+            Size::new(side, side),
+            imgproc::INTER_LINEAR,
+            core::BORDER_REPLICATE,
+            Scalar::default(),
+        )
+        .unwrap();
+        let (c, s) = (
+            turn_deg.to_radians().cos().abs(),
+            turn_deg.to_radians().sin().abs(),
+        );
+        let (bw, bh) = (
+            (tw as f64 * c + th as f64 * s) as i32,
+            (tw as f64 * s + th as f64 * c) as i32,
+        );
+        let b = LabelBox {
+            x: (side - bw) / 2 - 2,
+            y: (side - bh) / 2 - 2,
+            w: bw + 4,
+            h: bh + 4,
+            ink: 0.1,
+            text: None,
+        };
+        (turned, b)
+    }
+
+    fn read(text: &str, turn: f64, px: f64) -> Option<String> {
+        let (frame, b) = plate_frame(text, turn, px);
+        read_plate(&frame, &b)
+            .unwrap()
+            .map(|t| t.as_str().to_string())
+    }
+
+    #[test]
+    fn tags_are_letters_a_dash_or_space_and_digits() {
+        for ok in ["HV-07", "PV 01", "CV88", "P-2", "XV 21"] {
+            assert!(is_tag(ok), "{ok}");
+        }
+        for bad in [
+            "", "HV-", "07", "H V 07", "HV--07", "HVXYZ-1", "HV-07A", "hv-07",
+        ] {
+            assert!(!is_tag(bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn level_and_turned_plates_are_read() {
+        if unavailable().is_some() {
+            eprintln!("skipped: no Tesseract model (tesseract-ocr-eng)");
+            return;
+        }
+        assert_eq!(read("HV 07", 0.0, 24.0).as_deref(), Some("HV 07"));
+        assert_eq!(read("PV 31", 25.0, 24.0).as_deref(), Some("PV 31"));
+        assert_eq!(read("CV88", 3.0, 24.0).as_deref(), Some("CV88"));
+    }
+
+    #[test]
+    fn a_plate_is_read_right_or_not_at_all() {
+        if unavailable().is_some() {
+            return;
+        }
+        let mut read_right = 0;
+        for tag in [
+            "HV-07", "HV 07", "HV07", "PV-31", "PV 31", "XV 21", "CV88", "P-2", "MV 7", "AB-123",
+        ] {
+            for turn in [0.0, 3.0, 20.0, -15.0] {
+                if let Some(t) = read(tag, turn, 24.0) {
+                    assert_eq!(t, tag, "a wrong text at {turn} deg");
+                    read_right += 1;
+                }
+            }
+        }
+        assert!(read_right >= 20, "only {read_right} of 40 read");
+    }
+
+    #[test]
+    fn a_plain_plate_has_no_text() {
+        if unavailable().is_some() {
+            return;
+        }
+        assert_eq!(read("", 0.0, 24.0), None);
+    }
+}
