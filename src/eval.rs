@@ -69,6 +69,18 @@ pub struct Metrics {
     pub label_faint_hits: usize,
     /// F1 with the faint labels counted as labels to find.
     pub label_f1_with_faint: Option<f64>,
+    /// Visible truth plates with a text, found, and at least
+    /// [`LEGIBLE_MIN_PX`] on their short side: those a reading should get.
+    pub text_legible: usize,
+    /// Of those, read exactly.
+    pub text_exact: usize,
+    /// Exact-text recall on the legible plates.
+    pub text_recall: Option<f64>,
+    /// Detections that gave a text, and how many of those texts differ
+    /// from the plate's (or sit on no visible plate).
+    pub text_reads: usize,
+    pub text_wrong: usize,
+    pub wrong_read_rate: Option<f64>,
 
     pub open_water_frames: usize,
     pub false_structure_rate: Option<f64>,
@@ -170,6 +182,7 @@ impl EvalReport {
             "faint found",
             "false structure",
             "search when blind",
+            "text exact (wrong)",
         ];
         let mut rows: Vec<Vec<String>> = vec![header.iter().map(|s| s.to_string()).collect()];
         let named = self.scenarios.iter().map(|(n, m)| (n.as_str(), m));
@@ -244,6 +257,11 @@ fn table_row(name: &str, m: &Metrics) -> Vec<String> {
         },
         pct(m.false_structure_rate),
         pct(m.search_when_blind),
+        if m.text_legible + m.text_reads == 0 {
+            "-".to_string()
+        } else {
+            format!("{}/{} ({})", m.text_exact, m.text_legible, m.text_wrong)
+        },
     ]
 }
 
@@ -270,6 +288,15 @@ fn as_label_box(v: &Value) -> Option<[f64; 4]> {
     as_box(v.get("bbox").unwrap_or(v))
 }
 
+/// A label's `text`, where it is a string.
+fn label_text(v: &Value) -> Option<String> {
+    v.get("text").and_then(Value::as_str).map(str::to_string)
+}
+
+/// A plate this short on its short side, px, is not expected to be read
+/// (issue 21: about 36 px for a legible tag).
+pub const LEGIBLE_MIN_PX: f64 = 36.0;
+
 /// Reads a `[x, y, w, h]` array; anything else is not a box.
 fn as_box(v: &Value) -> Option<[f64; 4]> {
     let a = v.as_array()?;
@@ -290,6 +317,8 @@ struct TruthFrame {
     lateral_m: Option<f64>,
     structure_visible: bool,
     labels: Vec<[f64; 4]>,
+    /// Each visible label's text, where the truth gives one.
+    label_texts: Vec<Option<String>>,
     /// Optional: labels in view whose text cannot be seen (too dim, or
     /// under the overlay).
     faint_labels: Vec<[f64; 4]>,
@@ -320,6 +349,16 @@ impl TruthFrame {
                 .unwrap_or_default()
         };
         let labels = boxes("labels");
+        let label_texts = v
+            .get("labels")
+            .and_then(Value::as_array)
+            .map(|a| {
+                a.iter()
+                    .filter(|l| as_label_box(l).is_some())
+                    .map(label_text)
+                    .collect()
+            })
+            .unwrap_or_default();
         let faint_labels = boxes("faint_labels");
         Ok(TruthFrame {
             frame,
@@ -327,6 +366,7 @@ impl TruthFrame {
             lateral_m: v.get("lateral_m").and_then(Value::as_f64),
             structure_visible,
             labels,
+            label_texts,
             faint_labels,
             scenario: v
                 .get("scenario")
@@ -345,10 +385,32 @@ fn guidance_boxes(g: &Value) -> Vec<[f64; 4]> {
         .unwrap_or_default()
 }
 
+/// The texts of [`guidance_boxes`], in the same order.
+fn guidance_texts(g: &Value) -> Vec<Option<String>> {
+    g.get("labels")
+        .and_then(Value::as_array)
+        .map(|a| {
+            a.iter()
+                .filter(|l| as_label_box(l).is_some())
+                .map(label_text)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Greedy one-to-one matching, best overlap first, of the detections not
 /// yet `used` to `truths`; marks the matched detections used and returns
 /// how many truths were matched.
 fn match_boxes(detections: &[[f64; 4]], used: &mut [bool], truths: &[[f64; 4]]) -> usize {
+    matched_pairs(detections, used, truths).len()
+}
+
+/// [`match_boxes`]'s pairs, (detection, truth).
+fn matched_pairs(
+    detections: &[[f64; 4]],
+    used: &mut [bool],
+    truths: &[[f64; 4]],
+) -> Vec<(usize, usize)> {
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (d, &db) in detections.iter().enumerate() {
         if used[d] {
@@ -364,15 +426,61 @@ fn match_boxes(detections: &[[f64; 4]], used: &mut [bool], truths: &[[f64; 4]]) 
     // Ties broken by index so the result does not depend on sort stability.
     pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then((a.1, a.2).cmp(&(b.1, b.2))));
     let mut truth_used = vec![false; truths.len()];
-    let mut matched = 0;
+    let mut matched = Vec::new();
     for (_, d, t) in pairs {
         if !used[d] && !truth_used[t] {
             used[d] = true;
             truth_used[t] = true;
-            matched += 1;
+            matched.push((d, t));
         }
     }
     matched
+}
+
+/// Text outcome of one frame (see [`Metrics::text_recall`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct TextScore {
+    legible: usize,
+    exact: usize,
+    reads: usize,
+    wrong: usize,
+}
+
+/// Each detection matched to a visible plate with a text: a legible one
+/// read exactly counts for recall; every text given that is not its
+/// plate's (or is given on no visible plate) is a wrong read.
+fn score_texts(
+    detections: &[[f64; 4]],
+    read: &[Option<String>],
+    visible: &[[f64; 4]],
+    truth: &[Option<String>],
+) -> TextScore {
+    let mut used = vec![false; detections.len()];
+    let pairs = matched_pairs(detections, &mut used, visible);
+    let mut s = TextScore::default();
+    let text_of = |d: usize| read.get(d).cloned().flatten();
+    for d in 0..detections.len() {
+        let Some(got) = text_of(d) else { continue };
+        s.reads += 1;
+        let want = pairs
+            .iter()
+            .find(|(pd, _)| *pd == d)
+            .and_then(|(_, t)| truth.get(*t).cloned().flatten());
+        if want.as_deref() != Some(got.as_str()) {
+            s.wrong += 1;
+        }
+    }
+    for (d, t) in pairs {
+        let Some(want) = truth.get(t).cloned().flatten() else {
+            continue;
+        };
+        let b = visible[t];
+        if b[2].min(b[3]) >= LEGIBLE_MIN_PX {
+            s.legible += 1;
+            s.exact += usize::from(text_of(d).as_deref() == Some(want.as_str()));
+        }
+    }
+    s
 }
 
 /// Label outcome of one frame.
@@ -417,6 +525,7 @@ struct FrameScore {
     hold_correct: Option<bool>,
     sway_correct: Option<bool>,
     labels: LabelScore,
+    texts: TextScore,
     false_structure: Option<bool>,
     /// A guided frame with no top edge in view: (said `search`, claimed
     /// a reference edge).
@@ -459,6 +568,8 @@ impl FrameScore {
 
         let detections = g.map(guidance_boxes).unwrap_or_default();
         let labels = score_labels(&detections, &t.labels, &t.faint_labels);
+        let read = g.map(guidance_texts).unwrap_or_default();
+        let texts = score_texts(&detections, &read, &t.labels, &t.label_texts);
 
         // An unguided frame claims nothing, so it is not a false structure.
         let false_structure = (!vis).then(|| {
@@ -481,6 +592,7 @@ impl FrameScore {
             hold_correct,
             sway_correct,
             labels,
+            texts,
             false_structure,
         }
     }
@@ -504,6 +616,7 @@ struct Tally {
     label_fn: usize,
     label_faint: usize,
     label_faint_hits: usize,
+    text: TextScore,
     open_water_frames: usize,
     false_structure: usize,
     blind_frames: usize,
@@ -537,6 +650,10 @@ impl Tally {
         self.label_fn += s.labels.fn_;
         self.label_faint += s.labels.faint;
         self.label_faint_hits += s.labels.faint_hits;
+        self.text.legible += s.texts.legible;
+        self.text.exact += s.texts.exact;
+        self.text.reads += s.texts.reads;
+        self.text.wrong += s.texts.wrong;
         if let Some((search, reference)) = s.blind {
             self.blind_frames += 1;
             self.blind_search += usize::from(search);
@@ -577,6 +694,12 @@ impl Tally {
                 );
                 ratio(2 * tp, 2 * tp + fp + fn_)
             },
+            text_legible: self.text.legible,
+            text_exact: self.text.exact,
+            text_recall: ratio(self.text.exact, self.text.legible),
+            text_reads: self.text.reads,
+            text_wrong: self.text.wrong,
+            wrong_read_rate: ratio(self.text.wrong, self.text.reads),
             open_water_frames: self.open_water_frames,
             false_structure_rate: ratio(self.false_structure, self.open_water_frames),
             blind_frames: self.blind_frames,

@@ -13,8 +13,11 @@ use opencv::prelude::*;
 use opencv::text::OCRTesseract;
 use std::cell::RefCell;
 
-/// What Tesseract may answer: the tags' alphabet.
-const WHITELIST: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789- ";
+/// What Tesseract may answer: the tags' letters, digits and space. The
+/// dash is found by its shape instead ([`take_dash`]): Tesseract's LSTM
+/// model read dashed tags right at line confidences of 0-0.7, below any
+/// level that keeps its wrong reads out.
+const WHITELIST: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 ";
 
 /// Tesseract's page segmentation "one line of text".
 const SINGLE_LINE: i32 = 7;
@@ -89,9 +92,15 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     if r.height < MIN_PLATE_PX || r.width < MIN_PLATE_PX {
         return Ok(None);
     }
+    // A plate the frame cuts may have lost letters with its edge: what is
+    // left can be a tag, and another valve's ("MV 7" cut to "V7").
+    if r.x <= 0 || r.y <= 0 || r.x + r.width >= frame.cols() || r.y + r.height >= frame.rows() {
+        return Ok(None);
+    }
     let Some(mut line) = levelled_text(&Mat::roi(frame, r)?.try_clone()?)? else {
         return Ok(None);
     };
+    let dashed = take_dash(&mut line)?;
     let (text, confidence) = READER.with(|cell| -> Result<(String, f64)> {
         let mut cell = cell.borrow_mut();
         if cell.is_none() {
@@ -131,17 +140,32 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
             },
         ))
     })?;
-    let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    let mut text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    if dashed {
+        // The letters and digits either side of the dash taken out.
+        let joined: String = text.chars().filter(|c| *c != ' ').collect();
+        let letters = joined.chars().take_while(char::is_ascii_uppercase).count();
+        text = format!("{}-{}", &joined[..letters], &joined[letters..]);
+    }
     if confidence < MIN_TEXT_CONFIDENCE || !is_tag(&text) {
+        return Ok(None);
+    }
+    // The reading must account for the plate's letters: a confident
+    // "V7" on a plate whose ink holds three glyphs ("MV 7", its M in the
+    // plate's shadow) is a letter lost, not a tag.
+    let read_glyphs = text.chars().filter(char::is_ascii_alphanumeric).count();
+    if glyphs(&line)? != read_glyphs {
         return Ok(None);
     }
     Ok(PlateText::new(&text, confidence))
 }
 
 /// The plate's crop made a level, black-on-white line of text
-/// [`PLATE_HEIGHT_PX`] tall with a white margin: the bright plate's
-/// turned rectangle (Otsu's bright class, its largest part) is rotated
-/// level and cut out; `None` where no plate stands out in the crop.
+/// [`PLATE_HEIGHT_PX`] tall with a white margin: the bright plate (Otsu's
+/// bright class, its largest part, filled) is rotated level by its turned
+/// rectangle and cut out; everything outside it and a rim inside its
+/// outline is white, and its own pixels are split by Otsu. `None` where
+/// no plate stands out in the crop.
 fn levelled_text(crop: &Mat) -> Result<Option<Mat>> {
     let mut grey = Mat::default();
     imgproc::cvt_color_def(crop, &mut grey, imgproc::COLOR_BGR2GRAY)?;
@@ -160,19 +184,30 @@ fn levelled_text(crop: &Mat) -> Result<Option<Mat>> {
         imgproc::RETR_EXTERNAL,
         imgproc::CHAIN_APPROX_SIMPLE,
     )?;
-    let Some(plate) = contours.iter().max_by(|a, b| {
-        let (aa, ab) = (
-            imgproc::contour_area_def(a).unwrap_or(0.0),
-            imgproc::contour_area_def(b).unwrap_or(0.0),
-        );
-        aa.total_cmp(&ab)
-    }) else {
+    let Some((index, area)) = contours
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i, imgproc::contour_area_def(&c).unwrap_or(0.0)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    else {
         return Ok(None);
     };
-    let area = imgproc::contour_area_def(&plate)?;
     if area < 0.3 * (crop.cols() * crop.rows()) as f64 {
         return Ok(None);
     }
+    let plate = contours.get(index)?;
+    let mut mask = Mat::zeros(grey.rows(), grey.cols(), core::CV_8UC1)?.to_mat()?;
+    imgproc::draw_contours(
+        &mut mask,
+        &contours,
+        index as i32,
+        Scalar::all(255.0),
+        -1,
+        imgproc::LINE_8,
+        &core::no_array(),
+        i32::MAX,
+        core::Point::default(),
+    )?;
     let turned = imgproc::min_area_rect(&plate)?;
     let (mut w, mut h, mut angle) = (turned.size.width, turned.size.height, turned.angle);
     if w < h {
@@ -188,36 +223,37 @@ fn levelled_text(crop: &Mat) -> Result<Option<Mat>> {
     let out = Size::new((w as f64 * scale).round() as i32, PLATE_HEIGHT_PX as i32);
     *rotation.at_2d_mut::<f64>(0, 2)? += out.width as f64 / 2.0 - turned.center.x as f64;
     *rotation.at_2d_mut::<f64>(1, 2)? += out.height as f64 / 2.0 - turned.center.y as f64;
-    let mut level = Mat::default();
-    imgproc::warp_affine(
-        &grey,
-        &mut level,
-        &rotation,
-        out,
-        imgproc::INTER_LINEAR,
-        core::BORDER_REPLICATE,
-        Scalar::default(),
+    let warp = |src: &Mat, interpolation: i32| -> Result<Mat> {
+        let mut dst = Mat::default();
+        imgproc::warp_affine(
+            src,
+            &mut dst,
+            &rotation,
+            out,
+            interpolation,
+            core::BORDER_CONSTANT,
+            Scalar::all(0.0),
+        )?;
+        Ok(dst)
+    };
+    let level = warp(&grey, imgproc::INTER_LINEAR)?;
+    // The rim: a tenth of the height inside the outline, where the edge's
+    // blur and the surface's last pixels would become black strokes.
+    let rim = ((0.1 * PLATE_HEIGHT_PX) as i32).max(1);
+    let kernel = imgproc::get_structuring_element_def(
+        imgproc::MORPH_RECT,
+        Size::new(2 * rim + 1, 2 * rim + 1),
     )?;
+    let mut inside = Mat::default();
+    imgproc::erode_def(&warp(&mask, imgproc::INTER_NEAREST)?, &mut inside, &kernel)?;
+    let Some(level_cut) = otsu_inside(&level, &inside)? else {
+        return Ok(None);
+    };
     let mut ink = Mat::default();
-    imgproc::threshold(
-        &level,
-        &mut ink,
-        0.0,
-        255.0,
-        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
-    )?;
-    // The plate's rim and the surface at its corners become black frame
-    // lines that Tesseract reads as "I" or "1": a white margin covers a
-    // tenth of the height at each side.
-    let rim = (0.1 * PLATE_HEIGHT_PX) as i32;
-    imgproc::rectangle(
-        &mut ink,
-        Rect::new(0, 0, out.width, out.height),
-        Scalar::all(255.0),
-        2 * rim,
-        imgproc::LINE_8,
-        0,
-    )?;
+    imgproc::threshold(&level, &mut ink, level_cut, 255.0, imgproc::THRESH_BINARY)?;
+    let mut outside = Mat::default();
+    core::bitwise_not_def(&inside, &mut outside)?;
+    ink.set_to(&Scalar::all(255.0), &outside)?;
     let mut padded = Mat::default();
     let pad = (0.25 * PLATE_HEIGHT_PX) as i32;
     core::copy_make_border(
@@ -231,6 +267,118 @@ fn levelled_text(crop: &Mat) -> Result<Option<Mat>> {
         Scalar::all(255.0),
     )?;
     Ok(Some(padded))
+}
+
+/// A dash is at most this share of the tallest glyph's height tall, at
+/// least [`DASH_MIN_ELONGATION`] times as wide as tall, and its middle
+/// lies within the middle [`DASH_BAND`] of the glyphs' band.
+const DASH_MAX_HEIGHT_SHARE: f64 = 0.35;
+const DASH_MIN_ELONGATION: f64 = 1.5;
+const DASH_BAND: f64 = 0.4;
+
+/// Finds one dash between glyphs of a black-on-white line and paints it
+/// white; whether there was one.
+fn take_dash(line: &mut Mat) -> Result<bool> {
+    let mut ink = Mat::default();
+    imgproc::threshold(&*line, &mut ink, 127.0, 255.0, imgproc::THRESH_BINARY_INV)?;
+    let parts = crate::imaging::components::components(&ink, 8, None)?;
+    let blobs: Vec<_> = parts.list.iter().skip(1).copied().collect();
+    let tallest = blobs.iter().map(|c| c.bottom - c.top).max().unwrap_or(0) as f64;
+    let tall: Vec<_> = blobs
+        .iter()
+        .filter(|c| (c.bottom - c.top) as f64 >= GLYPH_HEIGHT_SHARE * tallest)
+        .collect();
+    let (Some(top), Some(bottom)) = (
+        tall.iter().map(|c| c.top).min(),
+        tall.iter().map(|c| c.bottom).max(),
+    ) else {
+        return Ok(false);
+    };
+    let band = (bottom - top) as f64;
+    let middle = 0.5 * (top + bottom) as f64;
+    let dash = blobs.iter().find(|c| {
+        let (w, h) = ((c.right - c.left) as f64, (c.bottom - c.top).max(1) as f64);
+        let centre = 0.5 * (c.top + c.bottom) as f64;
+        h <= DASH_MAX_HEIGHT_SHARE * tallest
+            && w >= DASH_MIN_ELONGATION * h
+            && w <= 2.0 * tallest
+            && (centre - middle).abs() <= 0.5 * DASH_BAND * band
+            && tall.iter().any(|g| g.right <= c.left + 1)
+            && tall.iter().any(|g| g.left >= c.right - 1)
+    });
+    let Some(d) = dash else {
+        return Ok(false);
+    };
+    let r = Rect::new(
+        d.left - 1,
+        d.top - 1,
+        d.right - d.left + 2,
+        d.bottom - d.top + 2,
+    ) & Rect::new(0, 0, line.cols(), line.rows());
+    imgproc::rectangle(line, r, Scalar::all(255.0), -1, imgproc::LINE_8, 0)?;
+    Ok(true)
+}
+
+/// Least height of a glyph, as a share of the line's tallest ink blob:
+/// a dash, a dot of dust or a stroke of the rim is shorter.
+const GLYPH_HEIGHT_SHARE: f64 = 0.6;
+
+/// The glyphs of a black-on-white line: its 8-connected ink blobs at
+/// least [`GLYPH_HEIGHT_SHARE`] as tall as the tallest.
+fn glyphs(line: &Mat) -> Result<usize> {
+    let mut ink = Mat::default();
+    imgproc::threshold(line, &mut ink, 127.0, 255.0, imgproc::THRESH_BINARY_INV)?;
+    let parts = crate::imaging::components::components(&ink, 8, None)?;
+    let heights: Vec<i32> = parts
+        .list
+        .iter()
+        .skip(1)
+        .map(|c| c.bottom - c.top)
+        .collect();
+    let tallest = heights.iter().copied().max().unwrap_or(0) as f64;
+    Ok(heights
+        .iter()
+        .filter(|h| **h as f64 >= GLYPH_HEIGHT_SHARE * tallest)
+        .count())
+}
+
+/// Otsu's level over the pixels of `grey` that `mask` sets; `None` with
+/// too few of them.
+fn otsu_inside(grey: &Mat, mask: &Mat) -> Result<Option<f64>> {
+    let mut hist = [0u64; 256];
+    for y in 0..grey.rows() {
+        let (g, m) = (grey.at_row::<u8>(y)?, mask.at_row::<u8>(y)?);
+        for (v, k) in g.iter().zip(m) {
+            if *k != 0 {
+                hist[*v as usize] += 1;
+            }
+        }
+    }
+    let n: u64 = hist.iter().sum();
+    if n < 64 {
+        return Ok(None);
+    }
+    let total: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, c)| i as f64 * *c as f64)
+        .sum();
+    let (mut w0, mut sum0, mut best, mut level) = (0.0, 0.0, -1.0, 0.0);
+    for (i, c) in hist.iter().enumerate() {
+        w0 += *c as f64;
+        sum0 += i as f64 * *c as f64;
+        let w1 = n as f64 - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let (m0, m1) = (sum0 / w0, (total - sum0) / w1);
+        let between = w0 * w1 * (m0 - m1).powi(2);
+        if between > best {
+            best = between;
+            level = i as f64;
+        }
+    }
+    Ok(Some(level))
 }
 
 #[cfg(test)]
@@ -301,6 +449,10 @@ mod tests {
             text: None,
         };
         (turned, b)
+    }
+
+    pub fn read_pub(text: &str, turn: f64, px: f64) -> Option<String> {
+        read(text, turn, px)
     }
 
     fn read(text: &str, turn: f64, px: f64) -> Option<String> {
