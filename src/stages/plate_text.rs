@@ -451,10 +451,6 @@ mod tests {
         (turned, b)
     }
 
-    pub fn read_pub(text: &str, turn: f64, px: f64) -> Option<String> {
-        read(text, turn, px)
-    }
-
     fn read(text: &str, turn: f64, px: f64) -> Option<String> {
         let (frame, b) = plate_frame(text, turn, px);
         read_plate(&frame, &b)
