@@ -236,7 +236,9 @@ fn draw_vanishing_point(image: &mut Mat, vp: P, caption: &str, l: &Layout) -> Re
     spot.put(image, &text, RED)
 }
 
-/// The label boxes found on the frame, as axis-aligned rectangles.
+/// The label boxes found on the frame, as axis-aligned rectangles, and
+/// each plate's text where it was read, above its box (below it where
+/// the box touches the top of the frame).
 fn draw_labels(image: &mut Mat, labels: &[LabelBox], l: &Layout) -> Result<()> {
     for b in labels {
         imgproc::rectangle(
@@ -247,6 +249,18 @@ fn draw_labels(image: &mut Mat, labels: &[LabelBox], l: &Layout) -> Result<()> {
             AA,
             0,
         )?;
+        if let Some(text) = b.text {
+            let scale = 0.7 * l.k;
+            let probe = TextSpot::new(P::new(0.0, 0.0), scale, l.thick);
+            let height = probe.area(text.as_str())?.height as f64;
+            let above = b.y as f64 - 0.3 * height;
+            let y = if above - height >= 0.0 {
+                above
+            } else {
+                (b.y + b.h) as f64 + 1.1 * height
+            };
+            TextSpot::new(P::new(b.x as f64, y), scale, l.thick).put(image, text.as_str(), RED)?;
+        }
     }
     Ok(())
 }
@@ -523,6 +537,53 @@ mod tests {
 
     fn bounds(points: &Vector<Point>) -> Rect {
         imgproc::bounding_rect(points).unwrap()
+    }
+
+    #[test]
+    fn a_read_plate_has_its_text_above_its_box_and_an_unread_one_none() {
+        use crate::stages::labels::PlateText;
+        let blank = || {
+            Mat::new_rows_cols_with_default(360, 640, opencv::core::CV_8UC3, Scalar::all(0.0))
+                .unwrap()
+        };
+        let layout = Layout {
+            w: 640.0,
+            h: 360.0,
+            cx: 320.0,
+            cy: 180.0,
+            k: 0.5,
+            thin: 1,
+            thick: 2,
+        };
+        let plate = LabelBox {
+            x: 200,
+            y: 150,
+            w: 120,
+            h: 40,
+            ink: 0.1,
+            text: None,
+        };
+        let above = Rect::new(200, 110, 200, 38);
+        let lit = |m: &Mat| {
+            let mut grey = Mat::default();
+            imgproc::cvt_color_def(
+                &Mat::roi(m, above).unwrap(),
+                &mut grey,
+                imgproc::COLOR_BGR2GRAY,
+            )
+            .unwrap();
+            opencv::core::count_non_zero(&grey).unwrap()
+        };
+        let mut unread = blank();
+        draw_labels(&mut unread, &[plate], &layout).unwrap();
+        assert_eq!(lit(&unread), 0);
+        let mut read = blank();
+        let named = LabelBox {
+            text: PlateText::new("HV-07", 0.9),
+            ..plate
+        };
+        draw_labels(&mut read, &[named], &layout).unwrap();
+        assert!(lit(&read) > 50, "no text above the box");
     }
 
     #[test]
