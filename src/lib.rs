@@ -13,6 +13,7 @@ pub mod eval;
 pub mod geometry;
 pub mod imaging;
 pub mod interrupt;
+pub mod inventory;
 pub mod output;
 pub mod params;
 pub mod pipeline;

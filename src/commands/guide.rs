@@ -11,6 +11,7 @@ use anyhow::Result;
 use rovvision::annotate;
 use rovvision::error::{exit, usage_error};
 use rovvision::interrupt;
+use rovvision::inventory::Inventory;
 use rovvision::output::{self, JsonlWriter, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
@@ -131,6 +132,8 @@ struct FrameSink<'a> {
     started: Instant,
     /// When the progress line was last drawn; `None`: no progress line.
     last_progress: Option<Instant>,
+    /// The plates read, by text (`--read-text`): `labels.json`.
+    inventory: Option<Inventory>,
 }
 
 impl<'a> FrameSink<'a> {
@@ -177,6 +180,7 @@ impl<'a> FrameSink<'a> {
             },
             started,
             last_progress: progress.then(Instant::now),
+            inventory: pipeline.params().labels.read_text.then(Inventory::default),
         })
     }
 
@@ -197,6 +201,9 @@ impl<'a> FrameSink<'a> {
                 return Ok(());
             }
         };
+        if let Some(inventory) = self.inventory.as_mut() {
+            inventory.add(&result.frame, pos.index, pos.pts_ms, &analysis.labels)?;
+        }
         let t = &mut self.tally;
         for (acc, v) in t.stage_sum.iter_mut().zip(analysis.timings.values()) {
             *acc += v;
@@ -251,6 +258,9 @@ impl<'a> FrameSink<'a> {
         self.jsonl.finish()?;
         if let Some(v) = self.video {
             v.finish()?;
+        }
+        if let Some(inventory) = &self.inventory {
+            inventory.write(self.out)?;
         }
         Ok(self.tally)
     }
