@@ -112,6 +112,25 @@ impl Inventory {
         self.entries.values().collect()
     }
 
+    /// Each plate's crop with a caption (text, span in seconds, frames),
+    /// for the report page.
+    pub fn captioned_crops(&self) -> Vec<(String, Vec<u8>)> {
+        self.entries
+            .values()
+            .filter_map(|e| {
+                let png = self.crops.get(&e.text)?;
+                let caption = format!(
+                    "{}: {:.1}-{:.1} s, {} frames",
+                    e.text,
+                    e.first_ms / 1000.0,
+                    e.last_ms / 1000.0,
+                    e.frames
+                );
+                Some((caption, png.clone()))
+            })
+            .collect()
+    }
+
     /// Writes `labels.json` (always, `[]` when nothing was read) and the
     /// crops, each file atomically.
     pub fn write(&self, out: &OutputDir) -> Result<()> {

@@ -413,13 +413,15 @@ pub fn thumbnail(bgr: &Mat, width: i32) -> Result<Mat> {
     Ok(out)
 }
 
-/// The report page: the summary's key figures, the timeline and a strip
-/// of keyframes (`(caption, png bytes)`), all inline.
+/// The report page: the summary's key figures, the timeline, a strip of
+/// keyframes and one of the plates read (`(caption, png bytes)` each; no
+/// plates section without plates), all inline.
 pub fn html(
     title: &str,
     facts: &[(String, String)],
     timeline_png: &[u8],
     keyframes: &[(String, Vec<u8>)],
+    plates: &[(String, Vec<u8>)],
 ) -> String {
     let mut page = format!(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>{t}</title>\n<style>\
@@ -445,7 +447,19 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} .strip{{display:f
             c = escape(caption)
         );
     }
-    page += "</div>\n</body></html>\n";
+    page += "</div>\n";
+    if !plates.is_empty() {
+        page += "<h2>Plates read</h2>\n<div class=\"strip\">\n";
+        for (caption, png) in plates {
+            page += &format!(
+                "<figure><img alt=\"{c}\" src=\"{}\"><figcaption>{c}</figcaption></figure>\n",
+                data_uri(png),
+                c = escape(caption)
+            );
+        }
+        page += "</div>\n";
+    }
+    page += "</body></html>\n";
     page
 }
 
@@ -536,9 +550,28 @@ mod tests {
             &[("frames".into(), "12 & more".into())],
             b"\x89PNG",
             &[("frame 0".into(), b"\x89PNG".to_vec())],
+            &[],
         );
         assert!(page.contains("dive &lt;1&gt;") && page.contains("12 &amp; more"));
         assert_eq!(page.matches("data:image/png;base64,").count(), 2);
         assert!(!page.contains("http://") && !page.contains("https://"));
+        assert!(
+            !page.contains("Plates read"),
+            "a plates section without plates"
+        );
+    }
+
+    #[test]
+    fn plates_read_are_shown_with_their_caption() {
+        let page = html(
+            "dive",
+            &[],
+            b"\x89PNG",
+            &[],
+            &[("HV 07: 1.0-2.0 s, 30 frames".into(), b"\x89PNG".to_vec())],
+        );
+        assert!(page.contains("<h2>Plates read</h2>"));
+        assert!(page.contains("HV 07: 1.0-2.0 s, 30 frames"));
+        assert_eq!(page.matches("data:image/png;base64,").count(), 2);
     }
 }

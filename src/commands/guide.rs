@@ -99,6 +99,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         offset_unit,
         &report_facts(&summary, &info),
         &format!("rovvision: {}", info.path),
+        &tally.plates,
     )?;
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
     bytes.push(b'\n');
@@ -117,6 +118,8 @@ struct Tally {
     /// Seconds per stage group, summed over the analysed frames.
     stage_sum: [f64; 7],
     timeline: timeline::Timeline,
+    /// The plates read (`--read-text`), captioned crops for the report.
+    plates: Vec<(String, Vec<u8>)>,
 }
 
 /// Takes each analysed frame in order: tracks the reference edge, writes
@@ -177,6 +180,7 @@ impl<'a> FrameSink<'a> {
                 frames_written: Vec::new(),
                 stage_sum: [0.0; 7],
                 timeline: timeline::Timeline::new(TIMELINE_POINTS),
+                plates: Vec::new(),
             },
             started,
             last_progress: progress.then(Instant::now),
@@ -259,10 +263,12 @@ impl<'a> FrameSink<'a> {
         if let Some(v) = self.video {
             v.finish()?;
         }
+        let mut tally = self.tally;
         if let Some(inventory) = &self.inventory {
             inventory.write(self.out)?;
+            tally.plates = inventory.captioned_crops();
         }
-        Ok(self.tally)
+        Ok(tally)
     }
 }
 

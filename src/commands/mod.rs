@@ -128,6 +128,7 @@ pub(crate) fn write_report(
     offset_unit: &str,
     facts: &[(String, String)],
     title: &str,
+    plates: &[(String, Vec<u8>)],
 ) -> Result<()> {
     let plot = timeline::draw(points, offset_unit)?;
     let plot_png = output::encode_png(&plot)?;
@@ -148,7 +149,7 @@ pub(crate) fn write_report(
         let thumb = timeline::thumbnail(&img, 320)?;
         keyframes.push((rel.clone(), output::encode_png(&thumb)?));
     }
-    let page = timeline::html(title, facts, &plot_png, &keyframes);
+    let page = timeline::html(title, facts, &plot_png, &keyframes, plates);
     output::write_atomic(&out.path("report.html"), page.as_bytes())?;
     Ok(())
 }
