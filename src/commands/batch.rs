@@ -24,6 +24,8 @@ pub const VIDEO_EXTENSIONS: [&str; 14] = [
 /// Written last, atomically, into a video's folder when its run is complete.
 pub const DONE_MARKER: &str = "done.json";
 pub const BATCH_SUMMARY: &str = "batch.json";
+/// The plates of all videos, by text (see [`gather_plates`]).
+pub const BATCH_LABELS: &str = "batch-labels.json";
 
 fn is_video(path: &Path) -> bool {
     path.extension()
@@ -529,6 +531,58 @@ fn run_all(args: &BatchArgs, plan: &Plan, started: Instant) -> Vec<Outcome> {
         .collect()
 }
 
+/// One sighting of a plate text in one video, from its `labels.json`
+/// (written by `guide --read-text`); read leniently.
+#[derive(Deserialize, Serialize, Default, Debug, Clone, PartialEq)]
+#[serde(default)]
+struct Sighting {
+    #[serde(skip_deserializing)]
+    video: String,
+    #[serde(skip_deserializing)]
+    folder: String,
+    #[serde(skip_serializing)]
+    text: String,
+    confidence: f64,
+    first_ms: f64,
+    last_ms: f64,
+    frames: u64,
+}
+
+/// The plate texts of all the batch's videos: which dives saw `HV-07`,
+/// when, on how many frames (videos run without `--read-text` add none).
+fn gather_plates(out: &Path, outcomes: &[Outcome]) -> BTreeMap<String, Vec<Sighting>> {
+    let mut by_text: BTreeMap<String, Vec<Sighting>> = BTreeMap::new();
+    for o in outcomes {
+        let Some(folder) = &o.folder else { continue };
+        let Ok(text) = std::fs::read_to_string(out.join(folder).join("labels.json")) else {
+            continue;
+        };
+        let Ok(listed) = serde_json::from_str::<Vec<Sighting>>(&text) else {
+            continue;
+        };
+        for mut s in listed.into_iter().filter(|s| !s.text.is_empty()) {
+            s.video = o.video.clone();
+            s.folder = folder.clone();
+            by_text.entry(s.text.clone()).or_default().push(s);
+        }
+    }
+    by_text
+}
+
+/// `batch-labels.json` (`batch-labels.shard-I-of-N.json` for a shard):
+/// [`gather_plates`].
+fn write_plates(args: &BatchArgs, plan: &Plan, outcomes: &[Outcome]) -> Result<()> {
+    let plates = gather_plates(&args.out, outcomes);
+    let name = if plan.count > 1 {
+        format!("batch-labels.shard-{}-of-{}.json", plan.index, plan.count)
+    } else {
+        BATCH_LABELS.to_string()
+    };
+    let mut bytes = serde_json::to_vec_pretty(&plates)?;
+    bytes.push(b'\n');
+    write_atomic(&args.out.join(name), &bytes)
+}
+
 /// `batch.json` (`batch.shard-I-of-N.json` for a shard of several).
 fn write_summary(
     args: &BatchArgs,
@@ -578,6 +632,7 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
         .iter()
         .all(|o| o.status == "done" || o.status == "skipped");
     write_summary(args, &plan, &outcomes, ok, started)?;
+    write_plates(args, &plan, &outcomes)?;
     if plan.shown {
         eprint!("{}", print_table(&outcomes));
     }
@@ -591,6 +646,53 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plates_are_gathered_by_text_across_videos() {
+        let out = tempfile::tempdir().unwrap();
+        let write = |folder: &str, body: &str| {
+            std::fs::create_dir_all(out.path().join(folder)).unwrap();
+            std::fs::write(out.path().join(folder).join("labels.json"), body).unwrap();
+        };
+        write(
+            "dive1-0001",
+            r#"[{"text": "HV-07", "confidence": 0.9, "first_ms": 1000.0, "last_ms": 5000.0, "frames": 90, "crop": "labels/HV-07.png"}]"#,
+        );
+        write(
+            "dive2-0002",
+            r#"[{"text": "HV-07", "confidence": 0.85, "first_ms": 200.0, "last_ms": 900.0, "frames": 12},
+                {"text": "PV 01", "confidence": 0.95, "first_ms": 0.0, "last_ms": 100.0, "frames": 3}]"#,
+        );
+        write("dive3-0003", "not json");
+        let outcome = |video: &str, folder: Option<&str>| Outcome {
+            video: video.into(),
+            folder: folder.map(str::to_string),
+            status: "done",
+            exit_code: Some(0),
+            frames_analysed: 0,
+            frames_failed: 0,
+            suggestions: BTreeMap::new(),
+            seconds: 0.0,
+            error: None,
+        };
+        let outcomes = [
+            outcome("dive1.mp4", Some("dive1-0001")),
+            outcome("dive2.mp4", Some("dive2-0002")),
+            outcome("dive3.mp4", Some("dive3-0003")),
+            outcome("dive4.mp4", None),
+        ];
+        let plates = gather_plates(out.path(), &outcomes);
+        assert_eq!(plates.keys().collect::<Vec<_>>(), ["HV-07", "PV 01"]);
+        let hv = &plates["HV-07"];
+        assert_eq!(hv.len(), 2);
+        assert_eq!((hv[0].video.as_str(), hv[0].frames), ("dive1.mp4", 90));
+        assert_eq!((hv[1].video.as_str(), hv[1].first_ms), ("dive2.mp4", 200.0));
+        let json = serde_json::to_value(&plates).unwrap();
+        assert!(
+            json["HV-07"][0].get("text").is_none(),
+            "the text is the key"
+        );
+    }
 
     #[test]
     fn shards_partition_the_list() {
