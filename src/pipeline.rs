@@ -53,6 +53,9 @@ pub struct FrameAnalysis {
     pub vanishing_point: Option<Point>,
     pub translation: Option<Translation>,
     pub labels: Vec<LabelBox>,
+    /// The labels were carried from an earlier frame (video: departure
+    /// 55), with its texts: not a reading of their own.
+    pub labels_carried: bool,
     pub suggestion: Suggestion,
     /// Wall time of each stage group, for the benchmark figures.
     pub timings: StageTimings,
@@ -275,6 +278,7 @@ impl Pipeline {
             a.labels = labels;
             a.timings.labels += seconds;
         }
+        a.labels_carried = carried;
         if p.labels.read_text && !carried {
             let clock = Instant::now();
             for label in &mut a.labels {
@@ -410,6 +414,7 @@ impl Pipeline {
             vanishing_point: g.vanishing_point,
             translation: g.translation,
             labels,
+            labels_carried: false,
             suggestion,
             timings: t,
         })

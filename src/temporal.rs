@@ -24,6 +24,7 @@ use std::collections::VecDeque;
 pub struct VideoFilter {
     tracker: Option<ReferenceTracker>,
     gate: Option<ConfidenceGate>,
+    votes: Option<TextVote>,
 }
 
 impl VideoFilter {
@@ -32,6 +33,7 @@ impl VideoFilter {
         VideoFilter {
             tracker: on(Departure::TrackReference).then(ReferenceTracker::new),
             gate: on(Departure::ReferenceConfidence).then(ConfidenceGate::new),
+            votes: pipeline.params().labels.read_text.then(TextVote::default),
         }
     }
 
@@ -42,6 +44,110 @@ impl VideoFilter {
         }
         if let Some(g) = self.gate.as_mut() {
             g.apply(pipeline, pts_ms, a);
+        }
+        if let Some(v) = self.votes.as_mut() {
+            v.apply(a);
+        }
+    }
+}
+
+/// Readings that must agree before a plate's text is given on video
+/// (issue 21: vote over frames). One reading is a frame that read its
+/// plates (carried frames repeat it); a single confident misreading
+/// (`HV-997` for `HV-991`) is not enough.
+pub const MIN_TEXT_VOTES: u32 = 2;
+
+/// Least share of a plate's readings (with a text) that the given text
+/// must have.
+pub const TEXT_VOTE_SHARE: f64 = 2.0 / 3.0;
+
+/// Frames a plate's track survives unseen.
+pub const TEXT_TRACK_FRAMES: u64 = 15;
+
+/// Least overlap (IoU) of a plate's box with its track's last box.
+pub const TEXT_TRACK_IOU: f64 = 0.3;
+
+/// Plate texts voted over frames: each plate is followed by the overlap
+/// of its box from frame to frame; every frame that read its plates adds
+/// each one's text as a vote; a plate shows the text most of its votes
+/// agree on once it has [`MIN_TEXT_VOTES`], else none.
+#[derive(Debug, Default)]
+pub struct TextVote {
+    tracks: Vec<PlateTrack>,
+    frame: u64,
+}
+
+#[derive(Debug)]
+struct PlateTrack {
+    bbox: [i32; 4],
+    last_frame: u64,
+    /// text -> (votes, sum of confidences)
+    votes: std::collections::BTreeMap<String, (u32, f64)>,
+}
+
+fn iou(a: [i32; 4], b: [i32; 4]) -> f64 {
+    let ix = ((a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0])).max(0) as f64;
+    let iy = ((a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1])).max(0) as f64;
+    let inter = ix * iy;
+    let union = (a[2] * a[3] + b[2] * b[3]) as f64 - inter;
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
+    }
+}
+
+impl PlateTrack {
+    /// The text its votes agree on, with the mean confidence of its votes.
+    fn decision(&self) -> Option<crate::stages::labels::PlateText> {
+        let total: u32 = self.votes.values().map(|v| v.0).sum();
+        let (text, (n, sum)) = self.votes.iter().max_by_key(|(_, v)| v.0)?;
+        (*n >= MIN_TEXT_VOTES && *n as f64 >= TEXT_VOTE_SHARE * total as f64)
+            .then(|| crate::stages::labels::PlateText::new(text, sum / *n as f64))
+            .flatten()
+    }
+}
+
+impl TextVote {
+    pub fn apply(&mut self, a: &mut FrameAnalysis) {
+        self.frame += 1;
+        let frame = self.frame;
+        self.tracks
+            .retain(|t| frame - t.last_frame <= TEXT_TRACK_FRAMES);
+        let mut taken = vec![false; self.tracks.len()];
+        for label in &mut a.labels {
+            let b = label.bbox();
+            let best = (0..self.tracks.len())
+                .filter(|&i| !taken[i])
+                .map(|i| (i, iou(self.tracks[i].bbox, b)))
+                .filter(|(_, o)| *o >= TEXT_TRACK_IOU)
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .map(|(i, _)| i);
+            let i = match best {
+                Some(i) => i,
+                None => {
+                    self.tracks.push(PlateTrack {
+                        bbox: b,
+                        last_frame: frame,
+                        votes: Default::default(),
+                    });
+                    taken.push(false);
+                    self.tracks.len() - 1
+                }
+            };
+            taken[i] = true;
+            let track = &mut self.tracks[i];
+            track.bbox = b;
+            track.last_frame = frame;
+            if let (false, Some(t)) = (a.labels_carried, label.text) {
+                let v = track
+                    .votes
+                    .entry(t.as_str().to_string())
+                    .or_insert((0, 0.0));
+                v.0 += 1;
+                v.1 += t.confidence;
+            }
+            label.text = track.decision();
         }
     }
 }
@@ -229,6 +335,55 @@ mod tests {
             track: points.iter().copied().collect(),
             switched: 0,
         }
+    }
+
+    /// One plate at `x` read as `text` (or unread), carried or not.
+    fn plate_frame(
+        base: &FrameAnalysis,
+        x: i32,
+        text: Option<&str>,
+        carried: bool,
+    ) -> FrameAnalysis {
+        let mut a = base.clone();
+        a.labels = vec![crate::stages::labels::LabelBox {
+            x,
+            y: 50,
+            w: 100,
+            h: 30,
+            ink: 0.1,
+            text: text.and_then(|t| crate::stages::labels::PlateText::new(t, 0.9)),
+        }];
+        a.labels_carried = carried;
+        a
+    }
+
+    #[test]
+    fn a_plate_text_is_given_once_two_readings_agree_and_a_misreading_is_outvoted() {
+        let (_, base) = analysed(6.0);
+        let mut vote = TextVote::default();
+        let shown = |vote: &mut TextVote, x, text, carried| {
+            let mut a = plate_frame(&base, x, text, carried);
+            vote.apply(&mut a);
+            a.labels[0].text.map(|t| t.as_str().to_string())
+        };
+        // One reading, then its carried frames: not yet.
+        assert_eq!(shown(&mut vote, 100, Some("HV-997"), false), None);
+        assert_eq!(shown(&mut vote, 102, Some("HV-997"), true), None);
+        assert_eq!(shown(&mut vote, 104, Some("HV-997"), true), None);
+        // Two readings of the true text outvote it (2 of 3 is not 2/3 of
+        // the votes for the misreading).
+        assert_eq!(shown(&mut vote, 106, Some("HV-991"), false), None);
+        assert_eq!(
+            shown(&mut vote, 108, Some("HV-991"), false).as_deref(),
+            Some("HV-991")
+        );
+        // An unsure frame (no text) keeps what the votes say.
+        assert_eq!(
+            shown(&mut vote, 110, None, false).as_deref(),
+            Some("HV-991")
+        );
+        // Another plate far away is another track.
+        assert_eq!(shown(&mut vote, 500, Some("PV 01"), false), None);
     }
 
     #[test]

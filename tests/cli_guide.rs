@@ -429,7 +429,15 @@ fn read_text_lists_the_plates_of_a_video_in_labels_json() {
     let plates = listed.as_array().unwrap();
     assert_eq!(plates.len(), 1, "{listed}");
     assert_eq!(plates[0]["text"], "HV 07");
-    assert_eq!(plates[0]["frames"], 10);
+    // Shown from the second reading on (frame 3: one in --label-every 3
+    // frames reads, and two readings must agree).
+    assert_eq!(
+        (
+            plates[0]["first_frame"].as_u64(),
+            plates[0]["frames"].as_u64()
+        ),
+        (Some(3), Some(7))
+    );
     assert!(out.join(plates[0]["crop"].as_str().unwrap()).is_file());
     let plain = dir.path().join("plain");
     let o = run(&[
