@@ -112,9 +112,10 @@ impl Inventory {
         self.entries.values().collect()
     }
 
-    /// Each plate's crop with a caption (text, span in seconds, frames),
-    /// for the report page.
-    pub fn captioned_crops(&self) -> Vec<(String, Vec<u8>)> {
+    /// Each plate's crop with a caption (text, span in seconds, frames)
+    /// and its first and last time (s), for the report page and the
+    /// timeline; the caption starts with the text.
+    pub fn captioned_crops(&self) -> Vec<(String, Vec<u8>, f64, f64)> {
         self.entries
             .values()
             .filter_map(|e| {
@@ -126,7 +127,12 @@ impl Inventory {
                     e.last_ms / 1000.0,
                     e.frames
                 );
-                Some((caption, png.clone()))
+                Some((
+                    caption,
+                    png.clone(),
+                    e.first_ms / 1000.0,
+                    e.last_ms / 1000.0,
+                ))
             })
             .collect()
     }

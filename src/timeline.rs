@@ -360,8 +360,51 @@ fn draw_time_axis(img: &mut Mat, time: TimeAxis, panels: i32) -> Result<()> {
     text(img, "time (s)", at, 0.5, black)
 }
 
-/// Draws the timeline; `offset_unit` labels the offset panel ("m" or "px").
-pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
+/// A plate read on the video: its text and the first and last time it
+/// was shown, seconds (from the inventory).
+pub type PlateSpan = (String, f64, f64);
+
+/// At most this many plates get a bar in the labels panel (the rest are
+/// in labels.json).
+const MAX_PLATE_BARS: usize = 8;
+
+/// The plates read, as bars over the time they were in view, each with
+/// its text, in the labels panel's upper part.
+fn draw_plate_spans(img: &mut Mat, time: TimeAxis, plates: &[PlateSpan]) -> Result<()> {
+    let r = panel_area(3);
+    let colour = Scalar::new(30.0, 120.0, 200.0, 0.0);
+    let row_h = ((r.height - 30) / MAX_PLATE_BARS as i32).max(6);
+    for (i, (name, t0, t1)) in plates.iter().take(MAX_PLATE_BARS).enumerate() {
+        let y = r.y + 28 + i as i32 * row_h;
+        let (a, b) = (time.x_of(*t0), time.x_of(*t1).max(time.x_of(*t0) + 2));
+        imgproc::rectangle(
+            img,
+            Rect::new(a, y, b - a, (row_h / 2).max(3)),
+            colour,
+            imgproc::FILLED,
+            imgproc::LINE_8,
+            0,
+        )?;
+        // Beside the bar's end, or before its start where the end is at
+        // the right edge, or over the bar.
+        let mut base = 0;
+        let w =
+            imgproc::get_text_size(name, imgproc::FONT_HERSHEY_SIMPLEX, 0.4, 1, &mut base)?.width;
+        let x = if b + 4 + w <= W {
+            b + 4
+        } else if a - 4 - w >= LEFT {
+            a - 4 - w
+        } else {
+            a + 4
+        };
+        text(img, name, Point::new(x, y + row_h / 2), 0.4, colour)?;
+    }
+    Ok(())
+}
+
+/// Draws the timeline; `offset_unit` labels the offset panel ("m" or
+/// "px"); `plates` are drawn as bars in the labels panel.
+pub fn draw(points: &[TimelinePoint], offset_unit: &str, plates: &[PlateSpan]) -> Result<Mat> {
     let panels = 4;
     let h = TOP + panels * PANEL_H + 50;
     let mut img = Mat::new_rows_cols_with_default(h, W, opencv::core::CV_8UC3, Scalar::all(255.0))?;
@@ -379,6 +422,7 @@ pub fn draw(points: &[TimelinePoint], offset_unit: &str) -> Result<Mat> {
         draw_value_panel(&mut img, points, time, panel, value)?;
     }
     draw_suggestions(&mut img, points, &spans)?;
+    draw_plate_spans(&mut img, time, plates)?;
     draw_time_axis(&mut img, time, panels)?;
     Ok(img)
 }
@@ -508,7 +552,7 @@ mod tests {
             p.offset = None;
             p.suggestion = Suggestion::Search;
         }
-        let img = draw(&pts, "m").unwrap();
+        let img = draw(&pts, "m", &[]).unwrap();
         assert_eq!(img.cols(), W);
         // Inside the yaw panel, over the gap (t = 2.5 s): shaded grey.
         let x = LEFT + ((2.5 / 4.9) * (W - LEFT - RIGHT) as f64) as i32;
@@ -520,6 +564,24 @@ mod tests {
         let y = TOP + 2 * PANEL_H + 60;
         let px = img.at_2d::<opencv::core::Vec3b>(y, x).unwrap();
         assert_eq!((px[0], px[1], px[2]), (200, 120, 30));
+    }
+
+    #[test]
+    fn a_plate_read_is_a_bar_over_the_time_it_was_in_view() {
+        let pts: Vec<TimelinePoint> = (0..50)
+            .map(|i| point(i as f64 * 0.1, Some(1.0), Suggestion::Hold))
+            .collect();
+        let bar_colour = |img: &Mat, t: f64| {
+            let x = LEFT + ((t / 4.9) * (W - LEFT - RIGHT) as f64) as i32;
+            let y = panel_area(3).y + 28 + 1;
+            let px = img.at_2d::<opencv::core::Vec3b>(y, x).unwrap();
+            (px[0], px[1], px[2])
+        };
+        let with = draw(&pts, "px", &[("HV-07".into(), 1.0, 3.0)]).unwrap();
+        assert_eq!(bar_colour(&with, 2.0), (30, 120, 200));
+        assert_ne!(bar_colour(&with, 4.0), (30, 120, 200));
+        let without = draw(&pts, "px", &[]).unwrap();
+        assert_ne!(bar_colour(&without, 2.0), (30, 120, 200));
     }
 
     #[test]

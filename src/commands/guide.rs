@@ -119,7 +119,7 @@ struct Tally {
     stage_sum: [f64; 7],
     timeline: timeline::Timeline,
     /// The plates read (`--read-text`), captioned crops for the report.
-    plates: Vec<(String, Vec<u8>)>,
+    plates: Vec<(String, Vec<u8>, f64, f64)>,
 }
 
 /// Takes each analysed frame in order: tracks the reference edge, writes

@@ -128,9 +128,17 @@ pub(crate) fn write_report(
     offset_unit: &str,
     facts: &[(String, String)],
     title: &str,
-    plates: &[(String, Vec<u8>)],
+    plates: &[(String, Vec<u8>, f64, f64)],
 ) -> Result<()> {
-    let plot = timeline::draw(points, offset_unit)?;
+    let spans: Vec<timeline::PlateSpan> = plates
+        .iter()
+        .map(|(caption, _, t0, t1)| {
+            // The caption starts with the plate's text (a tag: no colon).
+            let text = caption.split(':').next().unwrap_or(caption);
+            (text.to_string(), *t0, *t1)
+        })
+        .collect();
+    let plot = timeline::draw(points, offset_unit, &spans)?;
     let plot_png = output::encode_png(&plot)?;
     output::write_atomic(&out.path("timeline.png"), &plot_png)?;
     let picks: Vec<&String> = if frames.len() <= 12 {
@@ -149,7 +157,11 @@ pub(crate) fn write_report(
         let thumb = timeline::thumbnail(&img, 320)?;
         keyframes.push((rel.clone(), output::encode_png(&thumb)?));
     }
-    let page = timeline::html(title, facts, &plot_png, &keyframes, plates);
+    let crops: Vec<(String, Vec<u8>)> = plates
+        .iter()
+        .map(|(caption, png, _, _)| (caption.clone(), png.clone()))
+        .collect();
+    let page = timeline::html(title, facts, &plot_png, &keyframes, &crops);
     output::write_atomic(&out.path("report.html"), page.as_bytes())?;
     Ok(())
 }
