@@ -348,17 +348,8 @@ impl TruthFrame {
                 .map(|a| a.iter().filter_map(as_label_box).collect())
                 .unwrap_or_default()
         };
-        let labels = boxes("labels");
-        let label_texts = v
-            .get("labels")
-            .and_then(Value::as_array)
-            .map(|a| {
-                a.iter()
-                    .filter(|l| as_label_box(l).is_some())
-                    .map(label_text)
-                    .collect()
-            })
-            .unwrap_or_default();
+        let labels = label_boxes(v);
+        let label_texts = label_texts(v);
         let faint_labels = boxes("faint_labels");
         Ok(TruthFrame {
             frame,
@@ -376,17 +367,18 @@ impl TruthFrame {
     }
 }
 
-/// Detected boxes of a guidance line: `{"bbox": [x, y, w, h]}` objects;
-/// a bare box array is accepted too, malformed entries are dropped.
-fn guidance_boxes(g: &Value) -> Vec<[f64; 4]> {
+/// The boxes of a line's `labels` (a guidance or a truth line):
+/// `{"bbox": [x, y, w, h]}` objects; a bare box array is accepted too,
+/// malformed entries are dropped.
+fn label_boxes(g: &Value) -> Vec<[f64; 4]> {
     g.get("labels")
         .and_then(Value::as_array)
         .map(|a| a.iter().filter_map(as_label_box).collect())
         .unwrap_or_default()
 }
 
-/// The texts of [`guidance_boxes`], in the same order.
-fn guidance_texts(g: &Value) -> Vec<Option<String>> {
+/// The texts of [`label_boxes`], in the same order.
+fn label_texts(g: &Value) -> Vec<Option<String>> {
     g.get("labels")
         .and_then(Value::as_array)
         .map(|a| {
@@ -566,9 +558,9 @@ impl FrameScore {
             _ => None,
         };
 
-        let detections = g.map(guidance_boxes).unwrap_or_default();
+        let detections = g.map(label_boxes).unwrap_or_default();
         let labels = score_labels(&detections, &t.labels, &t.faint_labels);
-        let read = g.map(guidance_texts).unwrap_or_default();
+        let read = g.map(label_texts).unwrap_or_default();
         let texts = score_texts(&detections, &read, &t.labels, &t.label_texts);
 
         // An unguided frame claims nothing, so it is not a false structure.

@@ -111,41 +111,13 @@ fn closed_stdout_pipe_is_not_a_crash() {
 
 #[test]
 fn frame_with_read_text_prints_a_clean_plates_text() {
-    if !std::path::Path::new("/usr/share/tesseract-ocr/5/tessdata/eng.traineddata").is_file()
-        && std::env::var_os("TESSDATA_PREFIX").is_none()
-    {
+    if !can_read_plates() {
         eprintln!("skipped: no Tesseract model (tesseract-ocr-eng)");
         return;
     }
-    use opencv::core::{Mat, Point, Rect, Scalar, CV_8UC3};
-    use opencv::imgproc;
-    let mut img =
-        Mat::new_rows_cols_with_default(720, 1280, CV_8UC3, Scalar::new(70.0, 60.0, 50.0, 0.0))
-            .unwrap();
-    imgproc::rectangle(
-        &mut img,
-        Rect::new(500, 300, 280, 90),
-        Scalar::new(40.0, 200.0, 220.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )
-    .unwrap();
-    imgproc::put_text(
-        &mut img,
-        "HV 07",
-        Point::new(530, 370),
-        imgproc::FONT_HERSHEY_SIMPLEX,
-        2.0,
-        Scalar::all(20.0),
-        5,
-        imgproc::LINE_AA,
-        false,
-    )
-    .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("plate.png");
-    opencv::imgcodecs::imwrite_def(png.to_str().unwrap(), &img).unwrap();
+    drawn_plate_png(&png);
     let o = run(&["frame", png.to_str().unwrap(), "--read-text"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

@@ -369,40 +369,13 @@ fn read_text_without_the_model_says_so_once_and_runs_on() {
 
 #[test]
 fn read_text_lists_the_plates_of_a_video_in_labels_json() {
-    if !std::path::Path::new("/usr/share/tesseract-ocr/5/tessdata/eng.traineddata").is_file() {
+    if !can_read_plates() {
         eprintln!("skipped: no Tesseract model (tesseract-ocr-eng)");
         return;
     }
-    use opencv::core::{Mat, Point, Rect, Scalar, CV_8UC3};
-    use opencv::imgproc;
     let dir = tempfile::tempdir().unwrap();
-    let mut img =
-        Mat::new_rows_cols_with_default(720, 1280, CV_8UC3, Scalar::new(70.0, 60.0, 50.0, 0.0))
-            .unwrap();
-    let plate = Rect::new(500, 300, 280, 90);
-    imgproc::rectangle(
-        &mut img,
-        plate,
-        Scalar::new(40.0, 200.0, 220.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )
-    .unwrap();
-    imgproc::put_text(
-        &mut img,
-        "HV 07",
-        Point::new(530, 370),
-        imgproc::FONT_HERSHEY_SIMPLEX,
-        2.0,
-        Scalar::all(20.0),
-        5,
-        imgproc::LINE_AA,
-        false,
-    )
-    .unwrap();
     let png = dir.path().join("plate.png");
-    opencv::imgcodecs::imwrite_def(png.to_str().unwrap(), &img).unwrap();
+    drawn_plate_png(&png);
     let clip = dir.path().join("plate.mp4");
     let made = std::process::Command::new("ffmpeg")
         .args(["-loglevel", "error", "-y", "-loop", "1", "-i"])

@@ -240,3 +240,43 @@ pub fn looped_fixture(path: &Path, loops: usize) {
     }
     out.finish().unwrap();
 }
+
+/// Whether Tesseract's English model is installed: the plate-reading
+/// tests skip without it (CI's setup installs it).
+pub fn can_read_plates() -> bool {
+    rovvision::stages::plate_text::unavailable().is_none()
+}
+
+/// A 1280x720 PNG at `path`: a clean yellow plate reading "HV 07" at
+/// (500, 300, 280, 90) on a dark surface.
+pub fn drawn_plate_png(path: &Path) {
+    let mut img = Mat::new_rows_cols_with_default(
+        720,
+        1280,
+        core::CV_8UC3,
+        Scalar::new(70.0, 60.0, 50.0, 0.0),
+    )
+    .unwrap();
+    imgproc::rectangle(
+        &mut img,
+        core::Rect::new(500, 300, 280, 90),
+        Scalar::new(40.0, 200.0, 220.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )
+    .unwrap();
+    imgproc::put_text(
+        &mut img,
+        "HV 07",
+        Point::new(530, 370),
+        imgproc::FONT_HERSHEY_SIMPLEX,
+        2.0,
+        Scalar::all(20.0),
+        5,
+        imgproc::LINE_AA,
+        false,
+    )
+    .unwrap();
+    assert!(imgcodecs::imwrite_def(path.to_str().unwrap(), &img).unwrap());
+}
