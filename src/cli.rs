@@ -231,14 +231,48 @@ pub struct SynthArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Live sources: a URL FFmpeg opens (udp://127.0.0.1:5600, tcp://HOST:PORT, \
+rtsp://..., http(s)://...), an .sdp file for RTP, `-` for a stream on stdin (e.g. `ffmpeg ... -f mpegts - | \
+rovvision guide - --out -`) or a V4L2 device (/dev/video0). A live source runs until it ends, --duration \
+passes, it sends nothing for --stall-timeout seconds, or Ctrl-C; each ends the run cleanly (exit 0, the \
+summary's \"ended_by\" says which). When the analysis falls behind a live source, the oldest waiting frames \
+are dropped for the newest (summary: \"frames_dropped\"); frames of a file are never dropped."
+)]
 pub struct GuideArgs {
-    /// Input video file (anything FFmpeg decodes: mp4, mkv, avi, mov, ...).
+    /// Input: a video file (anything FFmpeg decodes: mp4, mkv, avi, mov, ...), or a live source: a URL, an .sdp file, `-` (stdin) or /dev/videoN (see below).
     pub video: PathBuf,
-    /// Output directory (created if missing). Default: <video name>.rovvision in the current directory.
+    /// Output directory (created if missing). Default: <video name>.rovvision in the current directory. `-`: each guidance line to stdout as soon as its frame is done, no files, the summary as one JSON line on stderr.
     #[arg(long, short)]
     pub out: Option<PathBuf>,
     #[command(flatten)]
+    pub live: LiveArgs,
+    #[command(flatten)]
     pub run: GuideRunArgs,
+}
+
+/// How long a run may last and how long a live source may be silent.
+#[derive(Args, Debug, Clone)]
+pub struct LiveArgs {
+    /// Stop after SECONDS: of wall-clock time on a live source, of video time from --start on a file.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = positive, conflicts_with = "end", help_heading = "Live sources")]
+    pub duration: Option<f64>,
+    /// A live source that sends no frame for SECONDS (also while waiting for it to start) ends the run, cleanly.
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0, allow_negative_numbers = true, value_parser = positive, help_heading = "Live sources")]
+    pub stall_timeout: f64,
+    /// Analyse every frame of a live source even when the analysis is behind, holding the source back instead of dropping frames (for a pipe of a recorded file; a network stream may then lose packets).
+    #[arg(long, help_heading = "Live sources")]
+    pub no_drop: bool,
+}
+
+impl Default for LiveArgs {
+    fn default() -> Self {
+        LiveArgs {
+            duration: None,
+            stall_timeout: 10.0,
+            no_drop: false,
+        }
+    }
 }
 
 /// Everything about a guide run but its input and output: shared by
@@ -313,6 +347,15 @@ fn at_least_one(s: &str) -> Result<u64, String> {
         Ok(v) if (1..=u64::MAX as i128).contains(&v) => Ok(v as u64),
         Ok(_) => Err(format!("must be 1 or more, got {s}")),
         Err(_) => Err(format!("must be a whole number, 1 or more, got '{s}'")),
+    }
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be more than zero, got {s}"))
     }
 }
 

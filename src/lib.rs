@@ -14,6 +14,7 @@ pub mod geometry;
 pub mod imaging;
 pub mod interrupt;
 pub mod inventory;
+pub mod latency;
 pub mod output;
 pub mod params;
 pub mod pipeline;

@@ -148,6 +148,58 @@ impl JsonlWriter {
     }
 }
 
+/// The reader of `guide --out -` closed its end of stdout: the run ends
+/// quietly, as `frame | head` does.
+#[derive(Debug)]
+pub struct StdoutClosed;
+
+impl std::fmt::Display for StdoutClosed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("stdout was closed")
+    }
+}
+
+impl std::error::Error for StdoutClosed {}
+
+/// Where guidance lines go: `guidance.jsonl`, or stdout (`--out -`), a
+/// line at a time, flushed as each frame is done.
+pub enum GuidanceOut {
+    File(JsonlWriter),
+    Stdout(std::io::Stdout),
+}
+
+impl GuidanceOut {
+    pub fn stdout() -> Self {
+        GuidanceOut::Stdout(std::io::stdout())
+    }
+
+    /// Writes one line; on stdout a closed reader is [`StdoutClosed`].
+    pub fn write(&mut self, line: &GuidanceLine) -> Result<()> {
+        match self {
+            GuidanceOut::File(w) => w.write(line),
+            GuidanceOut::Stdout(out) => {
+                let mut buf = serde_json::to_vec(line)?;
+                buf.push(b'\n');
+                let mut lock = out.lock();
+                match lock.write_all(&buf).and_then(|_| lock.flush()) {
+                    Ok(()) => Ok(()),
+                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                        Err(anyhow::Error::new(StdoutClosed))
+                    }
+                    Err(e) => Err(output_error(format!("cannot write to stdout: {e}"))),
+                }
+            }
+        }
+    }
+
+    pub fn finish(self) -> Result<()> {
+        match self {
+            GuidanceOut::File(w) => w.finish(),
+            GuidanceOut::Stdout(_) => Ok(()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

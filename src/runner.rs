@@ -9,7 +9,7 @@
 use crate::pipeline::{FrameAnalysis, NoTrace, Pipeline, StageImageDir};
 use crate::plate_track::PlatePatch;
 use crate::stages::labels::LabelBox;
-use crate::video::{FramePos, VideoSource};
+use crate::video::{FramePos, StreamEnd, VideoSource};
 use anyhow::Result;
 use crossbeam_channel::{bounded, unbounded, Receiver, Sender};
 use opencv::core::Mat;
@@ -30,6 +30,9 @@ pub struct RunOptions {
     /// Write each analysed frame's intermediate images here (see
     /// [`crate::pipeline::StageImageDir`]).
     pub debug_stages: Option<std::path::PathBuf>,
+    /// Stop decoding this long after the run started (wall clock; for
+    /// live sources, whose length is not known).
+    pub wall_limit: Option<std::time::Duration>,
 }
 
 impl Default for RunOptions {
@@ -41,6 +44,7 @@ impl Default for RunOptions {
             end_ms: None,
             max_frames: None,
             debug_stages: None,
+            wall_limit: None,
         }
     }
 }
@@ -62,6 +66,12 @@ pub struct DecodeStats {
     pub reached_end: bool,
     /// Stopped early by [`StopFlag`] or a failing consumer.
     pub stopped: bool,
+    /// Stopped at [`RunOptions::wall_limit`].
+    pub wall_limit_reached: bool,
+    /// A live source sent nothing for its stall timeout.
+    pub stalled: bool,
+    /// Frames a live source dropped because the analysis was behind.
+    pub dropped: u64,
 }
 
 /// Frames handed to consumers by every run in this process, for progress
@@ -123,7 +133,13 @@ pub fn run_frames(
     mut consume: impl FnMut(&FrameResult) -> Result<()>,
 ) -> Result<DecodeStats> {
     let threads = opts.threads.max(1);
-    let chunk = pipeline.params().frame.label_every.max(1) as usize;
+    let label_every = pipeline.params().frame.label_every.max(1) as usize;
+    // A live frame goes to a worker at once rather than wait for the
+    // chunk to fill (2 frame intervals of latency at --label-every 3):
+    // each worker carries its plates across its own frames instead. The
+    // output of a live run depends on timing anyway (frames are dropped).
+    let live = source.info().live;
+    let chunk = if live { 1 } else { label_every };
     // Enough buffers for every worker to hold a chunk, the decoder to
     // fill one and the queue to hold one, and the consumer to be a frame
     // or two behind.
@@ -145,8 +161,11 @@ pub fn run_frames(
             let job_rx = job_rx.clone();
             let done_tx = done_tx.clone();
             scope.spawn(move || {
+                let mut carry = LabelCarry::default();
                 'jobs: for job in job_rx.iter() {
-                    let mut carry = LabelCarry::default();
+                    if !live || carry.carried >= label_every - 1 {
+                        carry = LabelCarry::default();
+                    }
                     for f in job.frames {
                         let analysis = match f.error {
                             Some(e) => Err(e),
@@ -256,6 +275,8 @@ pub const MIN_CARRY_SCORE: f64 = 0.6;
 #[derive(Default)]
 struct LabelCarry {
     key: Option<Vec<(LabelBox, PlatePatch)>>,
+    /// Frames that carried the key's plates since it was found.
+    carried: usize,
 }
 
 impl LabelCarry {
@@ -278,10 +299,14 @@ impl LabelCarry {
             Ok(a) if !carrying => {
                 let clock = std::time::Instant::now();
                 self.key = key_of(frame, &a.labels);
+                self.carried = 0;
                 carry_seconds += clock.elapsed().as_secs_f64();
                 a.timings.labels += carry_seconds;
             }
-            Ok(a) => a.timings.labels += carry_seconds,
+            Ok(a) => {
+                self.carried += 1;
+                a.timings.labels += carry_seconds;
+            }
             Err(_) => self.key = None,
         }
         analysis
@@ -353,6 +378,10 @@ fn decode_loop(
     let mut seq = 0u64;
     let mut frames = Vec::with_capacity(chunk);
     let stride = opts.stride.max(1);
+    let started = std::time::Instant::now();
+    // A buffer is taken before the frame is read: a live source that had
+    // to wait for one hands over the newest frame, not one held meanwhile.
+    let mut buffer: Option<Mat> = None;
     loop {
         if stop.load(Ordering::SeqCst) || consumer_failed.load(Ordering::SeqCst) {
             stats.stopped = true;
@@ -362,7 +391,27 @@ fn decode_loop(
             stats.reached_end = true;
             break;
         }
-        let Some(pos) = source.next_frame() else {
+        if opts.wall_limit.is_some_and(|l| started.elapsed() >= l) {
+            stats.wall_limit_reached = true;
+            break;
+        }
+        if buffer.is_none() {
+            match pool.recv() {
+                Ok(b) => buffer = Some(b),
+                Err(_) => {
+                    stats.stopped = true;
+                    break;
+                }
+            }
+        }
+        let next = source.next_frame_or_stop(stop);
+        stats.dropped = source.dropped();
+        let Some(pos) = next else {
+            match source.end {
+                Some(StreamEnd::Stalled) => stats.stalled = true,
+                Some(StreamEnd::Stopped) => stats.stopped = true,
+                _ => {}
+            }
             break;
         };
         stats.decoded += 1;
@@ -379,10 +428,7 @@ fn decode_loop(
         if !take {
             continue;
         }
-        let Ok(mut frame) = pool.recv() else {
-            stats.stopped = true;
-            break;
-        };
+        let mut frame = buffer.take().expect("a buffer was taken above");
         let error = match source.retrieve(&mut frame) {
             Ok(true) => None,
             Ok(false) => Some(format!("frame {} could not be decoded", pos.index)),

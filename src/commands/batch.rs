@@ -295,6 +295,7 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     let guide_args = GuideArgs {
         video: video.to_path_buf(),
         out: Some(dir.clone()),
+        live: crate::cli::LiveArgs::default(),
         run,
     };
     let code = match super::guide(&guide_args) {

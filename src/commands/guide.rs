@@ -12,7 +12,8 @@ use rovvision::annotate;
 use rovvision::error::{exit, usage_error};
 use rovvision::interrupt;
 use rovvision::inventory::Inventory;
-use rovvision::output::{self, JsonlWriter, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
+use rovvision::latency::{LatencyHistogram, LatencySummary};
+use rovvision::output::{self, GuidanceOut, OutputDir, StdoutClosed, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
@@ -23,12 +24,12 @@ use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
 use rovvision::temporal::VideoFilter;
 use rovvision::timeline::{self, TimelinePoint};
-use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
+use rovvision::video::{Codec, InputKind, LiveOptions, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Points the timeline keeps at most (it thins evenly beyond).
 const TIMELINE_POINTS: usize = 2000;
@@ -45,48 +46,81 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             return Err(usage_error(format!("--end ({e}) is before --start ({s})")));
         }
     }
+    let to_stdout = args.out.as_deref() == Some(Path::new("-"));
+    if to_stdout && args.video_out {
+        return Err(usage_error(
+            "--video-out writes a file, and --out - writes none: give an output folder",
+        ));
+    }
     let started = Instant::now();
-    let mut source = VideoSource::open(&args.video)?;
+    let live_opts = LiveOptions {
+        stall_timeout: Duration::from_secs_f64(args.live.stall_timeout),
+        drop_when_behind: !args.live.no_drop,
+    };
+    let mut source = VideoSource::open_input(&args.video, &live_opts)?;
     let info = source.info().clone();
     let out_dir = args
         .out
         .clone()
         .unwrap_or_else(|| default_out_dir(&args.video));
-    let out = OutputDir::prepare(&out_dir)?;
+    let out = if to_stdout {
+        None
+    } else {
+        Some(OutputDir::prepare(&out_dir)?)
+    };
     let pipeline = Pipeline::new(params.clone());
     let threads = args.workers.threads();
     configure_opencv_threads(threads)?;
+    let duration_ms = args.live.duration.map(|d| d * 1000.0);
+    let start_ms = args.start.map(|s| s * 1000.0);
     let run_opts = RunOptions {
         threads,
         stride: args.stride,
-        start_ms: args.start.map(|s| s * 1000.0),
-        end_ms: args.end.map(|s| s * 1000.0),
+        start_ms,
+        // On a file --duration is video time: the end of a window.
+        end_ms: match duration_ms {
+            Some(d) if !info.live => Some(start_ms.unwrap_or(0.0) + d),
+            _ => args.end.map(|s| s * 1000.0),
+        },
         max_frames: None,
         debug_stages: args.debug_stages.clone(),
+        wall_limit: duration_ms
+            .filter(|_| info.live)
+            .map(|d| Duration::from_secs_f64(d / 1000.0)),
     };
-    let mut sink = FrameSink::open(args, &pipeline, &out, &info, started)?;
-    let stats = run_frames(
+    let mut sink = FrameSink::open(args, &pipeline, out.as_ref(), &info, started)?;
+    let stats = match run_frames(
         &mut source,
         &pipeline,
         &run_opts,
         &interrupt::STOP,
         |result| sink.consume(result),
-    )?;
+    ) {
+        // The reader of --out - has gone: nobody is left to tell.
+        Err(e) if e.is::<StdoutClosed>() => return Ok(exit::OK),
+        other => other?,
+    };
+    let latency = sink.latency.summary();
     let tally = sink.finish()?;
     let signal = interrupt::received();
     let reasons = incomplete_reasons(&tally, &stats, source.failed_reads, &info, signal);
     let wall = started.elapsed().as_secs_f64();
-    let summary = summary_of(
-        args,
-        &params,
-        &info,
-        &tally,
-        &stats,
-        source.failed_reads,
+    let facts = RunFacts {
+        stats: &stats,
+        failed_reads: source.failed_reads,
         wall,
-        &reasons,
+        reasons: &reasons,
         signal,
-    );
+        ended_by: ended_by(args, &info, &stats, signal),
+        latency,
+        to_stdout,
+    };
+    let summary = summary_of(args, &params, &info, &tally, &facts);
+    let Some(out) = out else {
+        // --out -: the summary is one line on stderr, beside the lines.
+        eprintln!("{}", serde_json::to_string(&summary)?);
+        return Ok(exit_code_of_run(&summary, signal, &info));
+    };
     let offset_unit = if params.camera.camera_height_m.is_some() {
         "m"
     } else {
@@ -104,7 +138,41 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
     bytes.push(b'\n');
     output::write_atomic(&out.path(SUMMARY_FILE), &bytes)?;
-    Ok(exit_code(args, &summary, &out_dir, wall, signal))
+    Ok(exit_code(args, &summary, &out_dir, wall, signal, &info))
+}
+
+/// Why decoding stopped, in the summary's words (docs/format.md).
+fn ended_by(
+    args: &GuideArgs,
+    info: &VideoInfo,
+    stats: &DecodeStats,
+    signal: Option<i32>,
+) -> &'static str {
+    if signal.is_some() {
+        "interrupt"
+    } else if stats.stalled {
+        "stall"
+    } else if stats.wall_limit_reached || (stats.reached_end && args.live.duration.is_some()) {
+        "duration"
+    } else if stats.reached_end {
+        "end_time"
+    } else if stats.stopped && !info.live {
+        "error"
+    } else {
+        "end_of_stream"
+    }
+}
+
+/// What the run came to, beside the frames' tally.
+struct RunFacts<'a> {
+    stats: &'a DecodeStats,
+    failed_reads: u64,
+    wall: f64,
+    reasons: &'a [String],
+    signal: Option<i32>,
+    ended_by: &'static str,
+    latency: Option<LatencySummary>,
+    to_stdout: bool,
 }
 
 /// What the frames of a run added up to.
@@ -127,8 +195,11 @@ struct Tally {
 struct FrameSink<'a> {
     args: &'a GuideArgs,
     pipeline: &'a Pipeline,
-    out: &'a OutputDir,
-    jsonl: JsonlWriter,
+    /// The output folder; `None` with `--out -` (no files).
+    out: Option<&'a OutputDir>,
+    guidance: GuidanceOut,
+    /// From each frame's arrival to its line written.
+    latency: LatencyHistogram,
     video: Option<VideoOut>,
     filter: VideoFilter,
     tally: Tally,
@@ -143,33 +214,38 @@ impl<'a> FrameSink<'a> {
     fn open(
         args: &'a GuideArgs,
         pipeline: &'a Pipeline,
-        out: &'a OutputDir,
+        out: Option<&'a OutputDir>,
         info: &VideoInfo,
         started: Instant,
     ) -> Result<Self> {
-        let jsonl = out.guidance_writer()?;
-        let video = if args.video_out {
-            let fps = if info.fps > 0.0 {
-                info.fps / args.stride as f64
-            } else {
-                FALLBACK_FPS
-            };
-            Some(VideoOut::create(
-                &out.path("annotated.mp4"),
-                fps,
-                info.width,
-                info.height,
-                Codec::Mpeg4,
-            )?)
-        } else {
-            None
+        let guidance = match out {
+            Some(out) => GuidanceOut::File(out.guidance_writer()?),
+            None => GuidanceOut::stdout(),
+        };
+        let video = match out.filter(|_| args.video_out) {
+            Some(out) => {
+                let fps = if info.fps > 0.0 {
+                    info.fps / args.stride as f64
+                } else {
+                    FALLBACK_FPS
+                };
+                Some(VideoOut::create(
+                    &out.path("annotated.mp4"),
+                    fps,
+                    info.width,
+                    info.height,
+                    Codec::Mpeg4,
+                )?)
+            }
+            None => None,
         };
         let progress = !args.quiet && std::io::stderr().is_terminal();
         Ok(FrameSink {
             args,
             pipeline,
             out,
-            jsonl,
+            guidance,
+            latency: LatencyHistogram::default(),
             video,
             filter: VideoFilter::new(pipeline),
             tally: Tally {
@@ -184,7 +260,7 @@ impl<'a> FrameSink<'a> {
             },
             started,
             last_progress: progress.then(Instant::now),
-            inventory: pipeline.params().labels.read_text.then(Inventory::default),
+            inventory: out.and(pipeline.params().labels.read_text.then(Inventory::default)),
         })
     }
 
@@ -213,18 +289,21 @@ impl<'a> FrameSink<'a> {
             *acc += v;
         }
         let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
-        self.jsonl.write(&line)?;
+        self.guidance.write(&line)?;
+        self.latency.push(pos.arrived.elapsed());
         t.timeline.push(TimelinePoint::of(&line));
         *t.suggestions
             .entry(analysis.suggestion.as_str())
             .or_default() += 1;
-        let want_png = self.args.png_every > 0 && t.analysed.is_multiple_of(self.args.png_every);
+        let want_png = self.out.is_some()
+            && self.args.png_every > 0
+            && t.analysed.is_multiple_of(self.args.png_every);
         if want_png || self.video.is_some() {
             let mut canvas = to_bgr8(&result.frame)?;
             let caption = format!("frame {}  {:.2} s", pos.index, pos.pts_ms / 1000.0);
             annotate::draw(&mut canvas, analysis, &caption)?;
-            if want_png {
-                let path = self.out.frame_png(pos.index);
+            if let Some(out) = self.out.filter(|_| want_png) {
+                let path = out.frame_png(pos.index);
                 output::write_png(&path, &canvas)?;
                 t.frames_written.push(format!(
                     "{}/{}",
@@ -259,13 +338,13 @@ impl<'a> FrameSink<'a> {
         if self.last_progress.is_some() {
             eprintln!();
         }
-        self.jsonl.finish()?;
+        self.guidance.finish()?;
         if let Some(v) = self.video {
             v.finish()?;
         }
         let mut tally = self.tally;
-        if let Some(inventory) = &self.inventory {
-            inventory.write(self.out)?;
+        if let (Some(inventory), Some(out)) = (&self.inventory, self.out) {
+            inventory.write(out)?;
             tally.plates = inventory.captioned_crops();
         }
         Ok(tally)
@@ -293,7 +372,8 @@ fn incomplete_reasons(
             "{failed_reads} unreadable frame(s) skipped in the stream"
         ));
     }
-    if let Some(sig) = signal {
+    // Ctrl-C is how a live run is meant to end; a file's is cut short.
+    if let Some(sig) = signal.filter(|_| !info.live) {
         reasons.push(format!(
             "interrupted by {} after {} decoded frame(s)",
             interrupt::name(sig),
@@ -314,20 +394,17 @@ fn incomplete_reasons(
     reasons
 }
 
-#[allow(clippy::too_many_arguments)]
 fn summary_of<'a>(
     args: &GuideArgs,
     params: &'a Params,
     info: &'a VideoInfo,
     tally: &Tally,
-    stats: &DecodeStats,
-    failed_reads: u64,
-    wall: f64,
-    reasons: &[String],
-    signal: Option<i32>,
+    run: &RunFacts,
 ) -> Summary<'a> {
-    let complete = reasons.is_empty();
+    let complete = run.reasons.is_empty();
     let analysed = tally.analysed;
+    let wall = run.wall;
+    let files = !run.to_stdout;
     Summary {
         tool: ToolInfo {
             name: "rovvision",
@@ -338,14 +415,17 @@ fn summary_of<'a>(
             stride: args.stride,
             start_s: args.start,
             end_s: args.end,
+            duration_s: args.live.duration,
+            stall_timeout_s: args.live.stall_timeout,
             png_every: args.png_every,
             video_out: args.video_out,
             params,
         },
-        frames_decoded: stats.decoded,
+        frames_decoded: run.stats.decoded,
         frames_analysed: analysed,
         frames_failed: tally.failed,
-        decode_failures: failed_reads,
+        decode_failures: run.failed_reads,
+        frames_dropped: run.stats.dropped,
         suggestions: tally.suggestions.clone(),
         wall_s: (wall * 1000.0).round() / 1000.0,
         fps: if wall > 0.0 {
@@ -363,15 +443,17 @@ fn summary_of<'a>(
                 )
             })
             .collect(),
+        latency: run.latency,
+        ended_by: run.ended_by,
         complete,
-        interrupted: signal.is_some(),
-        incomplete_reason: (!complete).then(|| reasons.join("; ")),
+        interrupted: run.signal.is_some(),
+        incomplete_reason: (!complete).then(|| run.reasons.join("; ")),
         outputs: Outputs {
-            guidance: GUIDANCE_FILE,
+            guidance: if files { GUIDANCE_FILE } else { "-" },
             frames: tally.frames_written.clone(),
             video: args.video_out.then_some("annotated.mp4"),
-            timeline: "timeline.png",
-            report: "report.html",
+            timeline: files.then_some("timeline.png"),
+            report: files.then_some("report.html"),
         },
     }
 }
@@ -422,6 +504,7 @@ fn exit_code(
     out_dir: &Path,
     wall: f64,
     signal: Option<i32>,
+    info: &VideoInfo,
 ) -> i32 {
     let analysed = summary.frames_analysed;
     if !args.quiet {
@@ -431,19 +514,29 @@ fn exit_code(
             out_dir.display()
         );
     }
-    if let Some(sig) = signal {
+    if !args.quiet && info.live && summary.ended_by != "end_of_stream" {
+        eprintln!("rovvision: live source ended by {}", summary.ended_by);
+    }
+    if signal.is_some() && !info.live {
         eprintln!(
             "rovvision: interrupted: {analysed} frames analysed and written; summary marked incomplete"
         );
-        interrupt::exit_code(sig)
-    } else if summary.complete {
-        exit::OK
-    } else {
+    } else if !summary.complete {
         eprintln!(
             "rovvision: warning: incomplete: {}",
             summary.incomplete_reason.as_deref().unwrap_or("")
         );
-        exit::PARTIAL
+    }
+    exit_code_of_run(summary, signal, info)
+}
+
+/// README "Exit codes": a signal ends a file's run with 128 + its number,
+/// a live one cleanly (it is how a live run is meant to end).
+fn exit_code_of_run(summary: &Summary, signal: Option<i32>, info: &VideoInfo) -> i32 {
+    match signal {
+        Some(sig) if !info.live => interrupt::exit_code(sig),
+        _ if summary.complete => exit::OK,
+        _ => exit::PARTIAL,
     }
 }
 
@@ -452,6 +545,8 @@ struct GuideOptions<'a> {
     stride: u64,
     start_s: Option<f64>,
     end_s: Option<f64>,
+    duration_s: Option<f64>,
+    stall_timeout_s: f64,
     png_every: u64,
     video_out: bool,
     params: &'a Params,
@@ -466,11 +561,18 @@ struct Summary<'a> {
     frames_analysed: u64,
     frames_failed: u64,
     decode_failures: u64,
+    /// Frames a live source dropped while the analysis was behind.
+    frames_dropped: u64,
     suggestions: BTreeMap<&'static str, u64>,
     wall_s: f64,
     fps: f64,
     /// Mean wall milliseconds per analysed frame, by stage.
     stage_ms: BTreeMap<&'static str, f64>,
+    /// From a frame's arrival at the decoder to its guidance line written.
+    latency: Option<LatencySummary>,
+    /// Why decoding stopped: end_of_stream, end_time, duration, stall,
+    /// interrupt or error.
+    ended_by: &'static str,
     complete: bool,
     /// Stopped by SIGINT/SIGTERM: the frames before it are all analysed.
     interrupted: bool,
@@ -489,11 +591,28 @@ struct Outputs {
     guidance: &'static str,
     frames: Vec<String>,
     video: Option<&'static str>,
-    timeline: &'static str,
-    report: &'static str,
+    timeline: Option<&'static str>,
+    report: Option<&'static str>,
 }
 
 fn default_out_dir(video: &Path) -> PathBuf {
+    if InputKind::of(video).is_live() && InputKind::of(video) != InputKind::Sdp {
+        let name = video.to_string_lossy();
+        let safe: String = match name.as_ref() {
+            "-" => "stdin".into(),
+            n => n
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '.' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect(),
+        };
+        return PathBuf::from(format!("{safe}.rovvision"));
+    }
     let stem = video
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
