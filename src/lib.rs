@@ -23,6 +23,7 @@ pub mod resources;
 pub mod runner;
 pub mod scene;
 pub mod stages;
+pub mod subtitles;
 pub mod synth;
 pub mod temporal;
 pub mod timeline;
