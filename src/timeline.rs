@@ -457,6 +457,27 @@ pub fn thumbnail(bgr: &Mat, width: i32) -> Result<Mat> {
     Ok(out)
 }
 
+/// The video the report page plays, with the guidance as its subtitle
+/// track.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ReportVideo {
+    /// The video's URL from the page's folder: a relative path
+    /// ([`crate::subtitles::relative_video_src`]) or a `file://` URL.
+    pub src: String,
+    /// The WebVTT track's URL from the page's folder (`guidance.vtt`).
+    pub track: String,
+}
+
+impl ReportVideo {
+    /// `src` with the track `guidance.vtt` beside the page.
+    pub fn new(src: impl Into<String>) -> Self {
+        ReportVideo {
+            src: src.into(),
+            track: crate::subtitles::VTT_FILE.to_string(),
+        }
+    }
+}
+
 /// The report page: the summary's key figures, the timeline, a strip of
 /// keyframes and one of the plates read (`(caption, png bytes)` each; no
 /// plates section without plates), all inline.
@@ -467,14 +488,38 @@ pub fn html(
     keyframes: &[(String, Vec<u8>)],
     plates: &[(String, Vec<u8>)],
 ) -> String {
+    html_with_video(title, facts, timeline_png, keyframes, plates, None)
+}
+
+/// [`html`], and with `video` the footage under the title, played with the
+/// guidance subtitles shown (the only things the page does not hold
+/// inline: the video and its track are linked).
+pub fn html_with_video(
+    title: &str,
+    facts: &[(String, String)],
+    timeline_png: &[u8],
+    keyframes: &[(String, Vec<u8>)],
+    plates: &[(String, Vec<u8>)],
+    video: Option<&ReportVideo>,
+) -> String {
     let mut page = format!(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>{t}</title>\n<style>\
 body{{font-family:sans-serif;margin:24px;color:#222}} table{{border-collapse:collapse}}\
 td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} .strip{{display:flex;flex-wrap:wrap;gap:8px}}\
 .strip figure{{margin:0}} .strip figcaption{{font-size:12px}} img{{max-width:100%}}</style></head><body>\n\
-<h1>{t}</h1>\n<table>\n",
+<h1>{t}</h1>\n",
         t = escape(title)
     );
+    if let Some(v) = video {
+        page += &format!(
+            "<video controls preload=\"metadata\" style=\"max-width:100%\" src=\"{}\">\
+<track kind=\"subtitles\" src=\"{}\" srclang=\"en\" label=\"guidance\" default>\
+</video>\n",
+            escape(&v.src),
+            escape(&v.track)
+        );
+    }
+    page += "<table>\n";
     for (k, v) in facts {
         page += &format!("<tr><th>{}</th><td>{}</td></tr>\n", escape(k), escape(v));
     }
@@ -621,6 +666,26 @@ mod tests {
             !page.contains("Plates read"),
             "a plates section without plates"
         );
+    }
+
+    #[test]
+    fn the_video_is_embedded_with_the_guidance_track_only_when_given() {
+        let page = html("dive", &[], b"\x89PNG", &[], &[]);
+        assert!(!page.contains("<video") && !page.contains("<track"));
+        let video = ReportVideo::new("../dive%201.mp4");
+        let with = html_with_video("dive", &[], b"\x89PNG", &[], &[], Some(&video));
+        assert!(with.contains(
+            "<video controls preload=\"metadata\" style=\"max-width:100%\" src=\"../dive%201.mp4\">\
+<track kind=\"subtitles\" src=\"guidance.vtt\" srclang=\"en\" label=\"guidance\" default></video>"
+        ));
+        // Near the top: after the title, before the figures.
+        let at = |s: &str| with.find(s).unwrap();
+        assert!(at("<h1>") < at("<video") && at("<video") < at("<table>"));
+        assert_eq!(with.matches("<table>").count(), 1);
+        // A src is an attribute value: quotes and ampersands escaped.
+        let odd = ReportVideo::new("a\"b&c.mp4");
+        let page = html_with_video("dive", &[], b"\x89PNG", &[], &[], Some(&odd));
+        assert!(page.contains("src=\"a&quot;b&amp;c.mp4\""));
     }
 
     #[test]

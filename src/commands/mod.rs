@@ -20,7 +20,7 @@ use rovvision::params::Params;
 use rovvision::pipeline::Pipeline;
 use rovvision::report::GuidanceLine;
 use rovvision::stages::preprocess::to_bgr8;
-use rovvision::timeline::{self, TimelinePoint};
+use rovvision::timeline::{self, ReportVideo, TimelinePoint};
 use std::io::Write;
 use std::path::Path;
 
@@ -130,6 +130,23 @@ pub(crate) fn write_report(
     title: &str,
     plates: &[(String, Vec<u8>, f64, f64)],
 ) -> Result<()> {
+    write_report_with_video(out, points, frames, offset_unit, facts, title, plates, None)
+}
+
+/// [`write_report`], and with `video` the page also plays the footage with
+/// the guidance subtitles (`guidance.vtt`) as its track: give
+/// `subtitles::relative_video_src(out_dir, input).map(ReportVideo::new)`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn write_report_with_video(
+    out: &OutputDir,
+    points: &[TimelinePoint],
+    frames: &[String],
+    offset_unit: &str,
+    facts: &[(String, String)],
+    title: &str,
+    plates: &[(String, Vec<u8>, f64, f64)],
+    video: Option<&ReportVideo>,
+) -> Result<()> {
     let spans: Vec<timeline::PlateSpan> = plates
         .iter()
         .map(|(caption, _, t0, t1)| {
@@ -161,7 +178,7 @@ pub(crate) fn write_report(
         .iter()
         .map(|(caption, png, _, _)| (caption.clone(), png.clone()))
         .collect();
-    let page = timeline::html(title, facts, &plot_png, &keyframes, &crops);
+    let page = timeline::html_with_video(title, facts, &plot_png, &keyframes, &crops, video);
     output::write_atomic(&out.path("report.html"), page.as_bytes())?;
     Ok(())
 }
