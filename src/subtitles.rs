@@ -110,9 +110,9 @@ fn offset(line: &GuidanceLine) -> Option<(f64, bool)> {
 ///    side: `rotate left 12°`, `move right 0.42 m`, `move left 35 px`;
 ///    `first → last` when the run's first and last values differ by at
 ///    least the precision shown (1°, 0.01 m, 1 px). `hold`; `search`.
-/// 2. With a turn, the sideways offset at the run's start:
-///    `sway 0.42 m right` (`translation.direction`; `hold` within the
-///    offset tolerance).
+/// 2. With a turn, the sideways move that follows it, from the run's
+///    start: `then move right 0.42 m` (`translation.direction`), or
+///    `centred (3 px)` within the offset tolerance.
 /// 3. `plates: HV-07, PV 01` when plate texts are in view.
 pub fn cue_text(first: &GuidanceLine, last: &GuidanceLine) -> String {
     let mut lines = Vec::with_capacity(3);
@@ -147,7 +147,12 @@ pub fn cue_text(first: &GuidanceLine, last: &GuidanceLine) -> String {
     ) {
         if let (Some((v, m)), Some(t)) = (offset(first), first.translation.as_ref()) {
             let size = if m { metres(v) } else { pixels(v) };
-            lines.push(format!("sway {size} {}", side(t.direction)));
+            // The suggestion rotates first, then sways (SPEC): the
+            // second line says what comes after the turn.
+            lines.push(match t.direction {
+                Direction::Hold => format!("centred ({size})"),
+                d => format!("then move {} {size}", side(d)),
+            });
         }
     }
     let plates = plate_texts(first);
@@ -532,24 +537,27 @@ mod tests {
         let a = with_plates(a, &[Some("PV 01"), None, Some("HV-07"), Some("PV 01")]);
         assert_eq!(
             cue_text(&a, &a),
-            "rotate left 12°\nsway 0.42 m right\nplates: HV-07, PV 01"
+            "rotate left 12°\nthen move right 0.42 m\nplates: HV-07, PV 01"
         );
         let b = guided(1, 40.0, -3.4, -40.0, None, Suggestion::RotateLeft);
-        assert_eq!(cue_text(&b, &b), "rotate left 3°\nsway 40 px left");
+        assert_eq!(cue_text(&b, &b), "rotate left 3°\nthen move left 40 px");
         // First and last differ by a degree or more: both.
         let a = guided(0, 0.0, -12.3, 40.0, Some(0.42), Suggestion::RotateLeft);
-        assert_eq!(cue_text(&a, &b), "rotate left 12° → 3°\nsway 0.42 m right");
+        assert_eq!(
+            cue_text(&a, &b),
+            "rotate left 12° → 3°\nthen move right 0.42 m"
+        );
         let c = guided(1, 40.0, -11.9, 40.0, Some(0.42), Suggestion::RotateLeft);
-        assert_eq!(cue_text(&a, &c), "rotate left 12°\nsway 0.42 m right");
+        assert_eq!(cue_text(&a, &c), "rotate left 12°\nthen move right 0.42 m");
         // Halves round away from zero; a step apart is never shown as equal.
         let h1 = guided(0, 0.0, -12.5, 40.0, None, Suggestion::RotateLeft);
         let h2 = guided(1, 0.0, -11.5, 40.0, None, Suggestion::RotateLeft);
         assert_eq!(
             cue_text(&h1, &h2),
-            "rotate left 13° → 12°\nsway 40 px right"
+            "rotate left 13° → 12°\nthen move right 40 px"
         );
         let r = guided(0, 0.0, 7.6, 3.0, None, Suggestion::RotateRight);
-        assert_eq!(cue_text(&r, &r), "rotate right 8°\nsway 3 px hold");
+        assert_eq!(cue_text(&r, &r), "rotate right 8°\ncentred (3 px)");
 
         let m = guided(0, 0.0, 0.2, 35.2, None, Suggestion::MoveRight);
         assert_eq!(cue_text(&m, &m), "move right 35 px");
@@ -643,15 +651,15 @@ mod tests {
         assert_eq!(
             read(dir.path(), VTT_FILE),
             "WEBVTT\n\n\
-00:00:00.000 --> 00:00:00.250\nrotate left 12° → 3°\nsway 0.42 m right\n\n\
-00:00:00.250 --> 00:00:00.333\nrotate left 2°\nsway 0.38 m right\nplates: HV-07\n\n\
+00:00:00.000 --> 00:00:00.250\nrotate left 12° → 3°\nthen move right 0.42 m\n\n\
+00:00:00.250 --> 00:00:00.333\nrotate left 2°\nthen move right 0.38 m\nplates: HV-07\n\n\
 00:00:00.333 --> 00:00:00.417\nmove right 0.38 m\nplates: HV-07\n\n\
 00:00:00.417 --> 00:00:00.583\nsearch\n\n"
         );
         assert_eq!(
             read(dir.path(), SRT_FILE),
-            "1\n00:00:00,000 --> 00:00:00,250\nrotate left 12° → 3°\nsway 0.42 m right\n\n\
-2\n00:00:00,250 --> 00:00:00,333\nrotate left 2°\nsway 0.38 m right\nplates: HV-07\n\n\
+            "1\n00:00:00,000 --> 00:00:00,250\nrotate left 12° → 3°\nthen move right 0.42 m\n\n\
+2\n00:00:00,250 --> 00:00:00,333\nrotate left 2°\nthen move right 0.38 m\nplates: HV-07\n\n\
 3\n00:00:00,333 --> 00:00:00,417\nmove right 0.38 m\nplates: HV-07\n\n\
 4\n00:00:00,417 --> 00:00:00,583\nsearch\n\n"
         );

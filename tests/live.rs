@@ -313,3 +313,43 @@ fn out_dash_refuses_options_that_write_files() {
     let o = common::run(&["guide", "-", "--out", "-", "--video-out"]);
     common::assert_fails(&o, 2, "--video-out");
 }
+
+#[test]
+fn an_rtp_stream_is_read_through_its_sdp_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = transport_stream(dir.path());
+    let sdp = dir.path().join("dive.sdp");
+    let port = free_port();
+    let mut sender = Command::new("ffmpeg")
+        .args(["-v", "error", "-re", "-i"])
+        .arg(&ts)
+        .args(["-c", "copy", "-an", "-f", "rtp", "-sdp_file"])
+        .arg(&sdp)
+        .arg(format!("rtp://127.0.0.1:{port}"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("ffmpeg runs");
+    let start = Instant::now();
+    while !sdp.exists() && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = dir.path().join("out");
+    let child = Command::new(bin())
+        .arg("guide")
+        .arg(&sdp)
+        .args(["--stall-timeout", "1.5", "-q", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = wait_output(child, Duration::from_secs(40));
+    let _ = sender.kill();
+    let _ = sender.wait();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    assert_eq!(s["ended_by"], "stall", "{s}");
+    assert!(s["frames_analysed"].as_u64().unwrap() >= 10, "{s}");
+}

@@ -22,6 +22,7 @@ use rovvision::runner::{
 };
 use rovvision::stages::preprocess::to_bgr8;
 use rovvision::stages::suggestion::Suggestion;
+use rovvision::subtitles::{SubtitleWriter, SRT_FILE, VTT_FILE};
 use rovvision::temporal::VideoFilter;
 use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, InputKind, LiveOptions, VideoInfo, VideoOut, VideoSource};
@@ -126,6 +127,8 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     } else {
         "px"
     };
+    let video = rovvision::subtitles::relative_video_src(&out_dir, &args.video)
+        .map(rovvision::timeline::ReportVideo::new);
     write_report(
         &out,
         tally.timeline.points(),
@@ -134,6 +137,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         &report_facts(&summary, &info),
         &format!("rovvision: {}", info.path),
         &tally.plates,
+        video.as_ref(),
     )?;
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
     bytes.push(b'\n');
@@ -198,6 +202,12 @@ struct FrameSink<'a> {
     /// The output folder; `None` with `--out -` (no files).
     out: Option<&'a OutputDir>,
     guidance: GuidanceOut,
+    /// guidance.vtt and guidance.srt (not with `--out -`).
+    subtitles: Option<SubtitleWriter>,
+    /// The last analysed frame's time and the time between analysed
+    /// frames: where the last cue ends.
+    last_pts_ms: Option<f64>,
+    frame_interval_ms: f64,
     /// From each frame's arrival to its line written.
     latency: LatencyHistogram,
     video: Option<VideoOut>,
@@ -222,6 +232,15 @@ impl<'a> FrameSink<'a> {
             Some(out) => GuidanceOut::File(out.guidance_writer()?),
             None => GuidanceOut::stdout(),
         };
+        let subtitles = match out {
+            Some(out) => Some(SubtitleWriter::create(out.root())?),
+            None => None,
+        };
+        let fps = if info.fps > 0.0 {
+            info.fps
+        } else {
+            FALLBACK_FPS
+        };
         let video = match out.filter(|_| args.video_out) {
             Some(out) => {
                 let fps = if info.fps > 0.0 {
@@ -245,6 +264,9 @@ impl<'a> FrameSink<'a> {
             pipeline,
             out,
             guidance,
+            subtitles,
+            last_pts_ms: None,
+            frame_interval_ms: 1000.0 * args.stride as f64 / fps,
             latency: LatencyHistogram::default(),
             video,
             filter: VideoFilter::new(pipeline),
@@ -291,6 +313,10 @@ impl<'a> FrameSink<'a> {
         let line = GuidanceLine::new(pos.index, pos.pts_ms, analysis);
         self.guidance.write(&line)?;
         self.latency.push(pos.arrived.elapsed());
+        if let Some(subs) = self.subtitles.as_mut() {
+            subs.push(&line)?;
+        }
+        self.last_pts_ms = Some(pos.pts_ms);
         t.timeline.push(TimelinePoint::of(&line));
         *t.suggestions
             .entry(analysis.suggestion.as_str())
@@ -339,6 +365,10 @@ impl<'a> FrameSink<'a> {
             eprintln!();
         }
         self.guidance.finish()?;
+        if let Some(subs) = self.subtitles {
+            let end = self.last_pts_ms.map_or(0.0, |t| t + self.frame_interval_ms);
+            subs.finish(end)?;
+        }
         if let Some(v) = self.video {
             v.finish()?;
         }
@@ -452,6 +482,7 @@ fn summary_of<'a>(
             guidance: if files { GUIDANCE_FILE } else { "-" },
             frames: tally.frames_written.clone(),
             video: args.video_out.then_some("annotated.mp4"),
+            subtitles: files.then_some([VTT_FILE, SRT_FILE]),
             timeline: files.then_some("timeline.png"),
             report: files.then_some("report.html"),
         },
@@ -591,6 +622,8 @@ struct Outputs {
     guidance: &'static str,
     frames: Vec<String>,
     video: Option<&'static str>,
+    /// guidance.vtt and guidance.srt.
+    subtitles: Option<[&'static str; 2]>,
     timeline: Option<&'static str>,
     report: Option<&'static str>,
 }

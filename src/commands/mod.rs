@@ -120,24 +120,12 @@ OpenCV's limit (environment variable CV_IO_MAX_IMAGE_PIXELS)"
 }
 
 /// `timeline.png` and `report.html`: the plot of the run and a page with
-/// the key figures, the plot and up to 12 keyframes, all inline.
-pub(crate) fn write_report(
-    out: &OutputDir,
-    points: &[TimelinePoint],
-    frames: &[String],
-    offset_unit: &str,
-    facts: &[(String, String)],
-    title: &str,
-    plates: &[(String, Vec<u8>, f64, f64)],
-) -> Result<()> {
-    write_report_with_video(out, points, frames, offset_unit, facts, title, plates, None)
-}
-
-/// [`write_report`], and with `video` the page also plays the footage with
-/// the guidance subtitles (`guidance.vtt`) as its track: give
+/// the key figures, the plot and up to 12 keyframes, all inline. With
+/// `video` the page also plays the footage with the guidance subtitles
+/// (`guidance.vtt`) as its track: give
 /// `subtitles::relative_video_src(out_dir, input).map(ReportVideo::new)`.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn write_report_with_video(
+pub(crate) fn write_report(
     out: &OutputDir,
     points: &[TimelinePoint],
     frames: &[String],
