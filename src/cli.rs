@@ -18,7 +18,8 @@ Geometry and output are described in docs/format.md; the method (Chen, NTNU 2018
 Exit codes: 0 success, 1 internal error, 2 invalid usage or option value, 3 input missing, \
 empty, unreadable or not a video/image, 4 output cannot be written, 5 output written but some \
 frames could not be decoded or analysed (summary says \"complete\": false), 130/143 guide \
-stopped by SIGINT/SIGTERM (frames before it written, summary says \"interrupted\": true)."
+on a file stopped by SIGINT/SIGTERM (frames before it written, summary says \"interrupted\": true; \
+a live source ends with 0)."
 )]
 pub struct Cli {
     #[command(subcommand)]

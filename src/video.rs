@@ -681,3 +681,28 @@ impl VideoOut {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_input_is_live_by_its_spelling_and_a_file_is_not() {
+        let kind = |s: &str| InputKind::of(Path::new(s));
+        assert_eq!(kind("-"), InputKind::Stdin);
+        assert_eq!(kind("udp://127.0.0.1:5600"), InputKind::Url);
+        assert_eq!(kind("rtsp://rov.local/cam?x=1"), InputKind::Url);
+        assert_eq!(kind("srt+tls://h:1"), InputKind::Url);
+        assert_eq!(kind("dive.SDP"), InputKind::Sdp);
+        assert_eq!(kind("dive.mp4"), InputKind::File);
+        assert_eq!(kind("./-"), InputKind::File);
+        // Not a scheme: a path with "://" further on stays a file.
+        assert_eq!(kind("a b://c"), InputKind::File);
+        assert_eq!(kind("://x"), InputKind::File);
+        // /dev/ names a device only when it is one.
+        assert_eq!(kind("/dev/null"), InputKind::Device);
+        assert_eq!(kind("/dev/no-such-camera"), InputKind::File);
+        assert!(!InputKind::File.is_live());
+        assert!(InputKind::Stdin.is_live() && InputKind::Device.is_live());
+    }
+}

@@ -353,3 +353,48 @@ fn an_rtp_stream_is_read_through_its_sdp_file() {
     assert_eq!(s["ended_by"], "stall", "{s}");
     assert!(s["frames_analysed"].as_u64().unwrap() >= 10, "{s}");
 }
+
+#[test]
+fn ctrl_c_ends_a_live_run_cleanly_with_its_lines_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = transport_stream(dir.path());
+    let port = free_port();
+    let url = format!("udp://127.0.0.1:{port}");
+    let out = dir.path().join("out");
+    let child = Command::new(bin())
+        .args(["guide", &url, "-q", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mut sender = serve(&ts, &format!("{url}?pkt_size=1316"), false);
+    // Wait for guidance to flow, then Ctrl-C while the stream still runs.
+    let lines = out.join("guidance.jsonl");
+    let start = Instant::now();
+    while std::fs::read_to_string(&lines).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "no guidance came"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // SAFETY: sending a signal to our own child process.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let o = wait_output(child, Duration::from_secs(20));
+    let _ = sender.kill();
+    let _ = sender.wait();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&out);
+    assert_eq!(s["ended_by"], "interrupt", "{s}");
+    assert_eq!(s["complete"], true);
+    assert_eq!(s["interrupted"], true);
+    let written = std::fs::read_to_string(&lines).unwrap().lines().count() as u64;
+    assert_eq!(written, s["frames_analysed"].as_u64().unwrap());
+}
