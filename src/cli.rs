@@ -92,7 +92,8 @@ pub struct DiffArgs {
 #[derive(Args, Debug)]
 #[command(
     after_help = "Exit codes: 0 every video done (or done before with the same options), \
-1 some video failed or is partial (see batch.json), 2 invalid usage, 130/143 interrupted.\n\n\
+1 some video failed or is partial, in this run or skipped as such from an earlier one \
+(see batch.json), 2 invalid usage, 130/143 interrupted.\n\n\
 Shards default from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) and SLURM_ARRAY_TASK_COUNT, \
 JOB_COMPLETION_INDEX (Kubernetes Indexed Jobs) or AWS_BATCH_JOB_ARRAY_INDEX; with the last two \
 give --shard-count."
@@ -106,9 +107,15 @@ pub struct BatchArgs {
     /// Output directory: one folder per video (<name>-<hash of path, size and options>) and batch.json.
     #[arg(long, short)]
     pub out: PathBuf,
-    /// Skip videos done before with the same options and redo partial ones (the default).
+    /// Skip videos finished before with the same options and file size (the default): done, partial (exit 5) and failed ones alike, each listed with its earlier status; interrupted ones are redone.
     #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Redo videos whose earlier run was partial (damaged: unreadable frames or a stream that ended early).
+    #[arg(long, conflicts_with = "force")]
+    pub retry_partial: bool,
+    /// Redo videos whose earlier run failed (not a readable video, output not writable, internal error).
+    #[arg(long, conflicts_with = "force")]
+    pub retry_failed: bool,
     /// Redo every video, done or not.
     #[arg(long)]
     pub force: bool,

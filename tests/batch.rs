@@ -279,3 +279,126 @@ fn resume_after_kill_redoes_only_the_unfinished_video() {
         serde_json::from_str(&std::fs::read_to_string(long.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["complete"], true);
 }
+
+/// The fixture remuxed with its index in front (faststart) and cut at
+/// half: it opens and decodes up to the cut, so its run is partial (exit
+/// 5: the stream ends well before the frame count its container reports).
+fn truncated_fixture(path: &Path) {
+    let whole = path.with_extension("whole.mp4");
+    let o = Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-y", "-i"])
+        .arg(fixture("module_sweep.mp4"))
+        .args(["-c", "copy", "-movflags", "+faststart"])
+        .arg(&whole)
+        .output()
+        .expect("ffmpeg runs (scripts/setup.sh installs it)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&whole).unwrap();
+    std::fs::write(path, &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::remove_file(whole).unwrap();
+}
+
+#[test]
+fn resume_keeps_partial_and_failed_results_until_retried() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("in");
+    copies(&root, &["a", "b", "d"]);
+    std::fs::create_dir_all(root.join("c")).unwrap();
+    let cut = root.join("c").join("cut.mp4");
+    truncated_fixture(&cut);
+    let out = dir.path().join("out");
+    let batch = |extra: &[&str]| {
+        let started = Instant::now();
+        let o = Command::new(bin())
+            .args(["batch", root.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .args(["--png-every", "0", "-q", "--jobs", "2"])
+            .args(extra)
+            .output()
+            .unwrap();
+        (o, started.elapsed())
+    };
+    let (o, first) = batch(&[]);
+    assert_eq!(o.status.code(), Some(1), "partial counts: {}", stderr(&o));
+    let doc = batch_json(&out, "batch.json");
+    let st = |doc: &Value| -> Vec<String> { statuses(doc).into_iter().map(|(_, s)| s).collect() };
+    assert_eq!(st(&doc), ["done", "done", "partial", "done"]);
+    let cut_entry = doc["videos"][2].clone();
+    assert_eq!(cut_entry["exit_code"], 5);
+    let frames = cut_entry["frames_analysed"].as_u64().unwrap();
+    assert!((10..48).contains(&frames), "{frames}");
+    let cut_dir = out.join(cut_entry["folder"].as_str().unwrap());
+    let marker: Value =
+        serde_json::from_str(&std::fs::read_to_string(cut_dir.join("done.json")).unwrap()).unwrap();
+    assert_eq!(
+        (&marker["status"], &marker["exit_code"]),
+        (&"partial".into(), &5.into())
+    );
+    let mtime = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
+    let (summary, guidance) = (cut_dir.join("summary.json"), cut_dir.join("guidance.jsonl"));
+    let before = (mtime(&summary), mtime(&guidance));
+
+    // Resumed: nothing is analysed again, the partial one is listed as
+    // such, with its earlier counts and reason, and still fails the batch.
+    let (o, second) = batch(&[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let doc = batch_json(&out, "batch.json");
+    assert_eq!(
+        st(&doc),
+        ["skipped", "skipped", "skipped_partial", "skipped"]
+    );
+    assert_eq!(doc["all_done"], false);
+    let again = &doc["videos"][2];
+    assert_eq!(again["exit_code"], 5);
+    assert_eq!(again["frames_analysed"], frames);
+    assert!(
+        again["error"]
+            .as_str()
+            .unwrap()
+            .contains("stream ended after"),
+        "{again}"
+    );
+    assert_eq!((mtime(&summary), mtime(&guidance)), before, "not rewritten");
+    eprintln!(
+        "first run {:.2} s, resumed run {:.2} s",
+        first.as_secs_f64(),
+        second.as_secs_f64()
+    );
+
+    // --retry-partial redoes just it.
+    let (o, _) = batch(&["--retry-partial"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let doc = batch_json(&out, "batch.json");
+    assert_eq!(st(&doc), ["skipped", "skipped", "partial", "skipped"]);
+    assert_eq!(doc["videos"][2]["frames_analysed"], frames);
+    assert_ne!(mtime(&summary), before.0, "rewritten");
+
+    // A failed video (not a video at all) is kept too, until retried;
+    // the retry flags are not --force's.
+    std::fs::write(root.join("a").join("bad.mp4"), b"not a video").unwrap();
+    let (o, _) = batch(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    let doc = batch_json(&out, "batch.json");
+    assert_eq!(
+        st(&doc),
+        ["failed", "skipped", "skipped", "skipped_partial", "skipped"]
+    );
+    let (o, _) = batch(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    let doc = batch_json(&out, "batch.json");
+    assert_eq!(doc["videos"][0]["status"], "skipped_failed");
+    assert_eq!(doc["videos"][0]["exit_code"], 3);
+    assert!(doc["videos"][0]["error"]
+        .as_str()
+        .unwrap()
+        .contains("not a readable video"));
+    let (o, _) = batch(&["--retry-failed"]);
+    assert_eq!(o.status.code(), Some(1));
+    let doc = batch_json(&out, "batch.json");
+    assert_eq!(
+        st(&doc),
+        ["failed", "skipped", "skipped", "skipped_partial", "skipped"]
+    );
+    let (o, _) = batch(&["--retry-failed", "--force"]);
+    assert_fails(&o, 2, "--force");
+}

@@ -21,7 +21,8 @@ pub const VIDEO_EXTENSIONS: [&str; 14] = [
     "3gp",
 ];
 
-/// Written last, atomically, into a video's folder when its run is complete.
+/// Written last, atomically, into a video's folder when its run finished:
+/// complete, partial or failed (see [`DoneMarker`]).
 pub const DONE_MARKER: &str = "done.json";
 pub const BATCH_SUMMARY: &str = "batch.json";
 /// The plates of all videos, by text (see [`gather_plates`]).
@@ -182,8 +183,9 @@ pub fn folder_name(video: &Path, size: u64, options: &str) -> String {
 struct Outcome {
     video: String,
     folder: Option<String>,
-    /// done, skipped (done earlier with the same options), partial, failed
-    /// or not_run (interrupted before it).
+    /// done, partial, failed, interrupted, not_run (interrupted before
+    /// it), or, finished by an earlier run with the same options and size,
+    /// skipped (done), skipped_partial or skipped_failed.
     status: &'static str,
     exit_code: Option<i32>,
     frames_analysed: u64,
@@ -207,28 +209,81 @@ struct SummaryCounts {
     incomplete_reason: Option<String>,
 }
 
-/// `done.json`, written when a video's run is complete; a later run with
-/// the same options skips the video. The fields are in name order, the
-/// order (and so the bytes) of the `json!` object this type replaced.
-/// Read leniently: only `options` decides.
-#[derive(Serialize, Deserialize, Default, Debug, PartialEq)]
+/// `done.json`, written last when a video's run finished: `status` "done"
+/// (complete), "partial" (exit 5: damaged, as finished as it will get) or
+/// "failed" (any other error but a signal), with the exit code and the
+/// error. A later run with the same options and file size skips the video
+/// unless `--retry-partial`, `--retry-failed` or `--force` asks for it.
+/// The fields are in name order. Read leniently: a marker written before
+/// `status` existed (only `options`, `size`, `tool_version`, `video`)
+/// reads as done, and other fields are ignored.
+#[derive(Serialize, Deserialize, Debug, PartialEq)]
 #[serde(default)]
 struct DoneMarker {
+    error: Option<String>,
+    exit_code: i32,
     options: String,
     size: u64,
+    status: String,
     tool_version: String,
     video: String,
 }
 
-/// Writes `done.json` for a complete run.
-fn mark_done(marker: &Path, video: &Path, size: u64, options: &str) -> Result<()> {
+impl Default for DoneMarker {
+    fn default() -> Self {
+        DoneMarker {
+            error: None,
+            exit_code: exit::OK,
+            options: String::new(),
+            size: 0,
+            status: "done".into(),
+            tool_version: String::new(),
+            video: String::new(),
+        }
+    }
+}
+
+/// Writes `done.json` for a finished run (creating the folder, which a
+/// video that failed before its output was opened lacks).
+fn mark_finished(
+    dir: &Path,
+    video: &Path,
+    size: u64,
+    options: &str,
+    status: &str,
+    outcome: &Outcome,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let doc = DoneMarker {
+        error: outcome.error.clone(),
+        exit_code: outcome.exit_code.unwrap_or(exit::INTERNAL),
         options: options.to_string(),
         size,
+        status: status.to_string(),
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         video: video.display().to_string(),
     };
-    write_atomic(marker, &serde_json::to_vec(&doc)?)
+    write_atomic(&dir.join(DONE_MARKER), &serde_json::to_vec(&doc)?)
+}
+
+/// The marker of an earlier run of this video with these options and this
+/// file size, if one finished.
+fn earlier_run(marker: &Path, options: &str, size: u64) -> Option<DoneMarker> {
+    let text = std::fs::read_to_string(marker).ok()?;
+    let m: DoneMarker = serde_json::from_str(&text).ok()?;
+    (m.options == options && m.size == size).then_some(m)
+}
+
+/// The status of a video skipped for its earlier run's `status`, or `None`
+/// when it is to be redone: done is always kept (short of `--force`),
+/// partial and failed unless retried, anything else redone.
+fn skipped_as(earlier: &str, retry_partial: bool, retry_failed: bool) -> Option<&'static str> {
+    match earlier {
+        "done" => Some("skipped"),
+        "partial" if !retry_partial => Some("skipped_partial"),
+        "failed" if !retry_failed => Some("skipped_failed"),
+        _ => None,
+    }
 }
 
 fn read_summary(dir: &Path) -> Option<SummaryCounts> {
@@ -271,15 +326,14 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     let dir = args.out.join(&name);
     outcome.folder = Some(name);
     let marker = dir.join(DONE_MARKER);
-    let done_before = std::fs::read_to_string(&marker)
-        .ok()
-        .and_then(|t| serde_json::from_str::<DoneMarker>(&t).ok())
-        .is_some_and(|m| m.options == options);
-    if done_before && !args.force {
-        outcome.status = "skipped";
-        outcome.exit_code = Some(exit::OK);
-        fill_from_summary(&mut outcome, &dir);
-        return outcome;
+    if let Some(earlier) = earlier_run(&marker, options, size).filter(|_| !args.force) {
+        if let Some(status) = skipped_as(&earlier.status, args.retry_partial, args.retry_failed) {
+            outcome.status = status;
+            outcome.exit_code = Some(earlier.exit_code);
+            outcome.error = earlier.error;
+            fill_from_summary(&mut outcome, &dir);
+            return outcome;
+        }
     }
     // A marker from an earlier run must not outlive a redo that fails.
     let _ = std::fs::remove_file(&marker);
@@ -308,23 +362,30 @@ fn process(args: &BatchArgs, video: &Path, options: &str, threads: u64) -> Outco
     outcome.seconds = started.elapsed().as_secs_f64();
     fill_from_summary(&mut outcome, &dir);
     outcome.status = match code {
-        exit::OK => match mark_done(&marker, video, size, options) {
-            Ok(()) => "done",
-            Err(e) => {
-                outcome.error = Some(format!("{e:#}"));
-                "failed"
-            }
-        },
+        exit::OK => "done",
         exit::PARTIAL => "partial",
         c if c > 128 => "interrupted",
         _ => "failed",
     };
+    // An interrupted run is never marked: the next run redoes it.
+    if outcome.status != "interrupted" {
+        if let Err(e) = mark_finished(&dir, video, size, options, outcome.status, &outcome) {
+            let note = format!("{DONE_MARKER} not written, redone next time: {e:#}");
+            outcome.error = Some(match outcome.error.take() {
+                Some(err) => format!("{err}; {note}"),
+                None => note,
+            });
+            if outcome.status == "done" {
+                outcome.status = "failed";
+            }
+        }
+    }
     outcome
 }
 
 fn print_table(outcomes: &[Outcome]) -> String {
     let mut t = format!(
-        "{:<40} {:>11} {:>8} {:>8} {:>8}  {}\n",
+        "{:<40} {:>15} {:>8} {:>8} {:>8}  {}\n",
         "video", "status", "frames", "failures", "seconds", "suggestions"
     );
     for o in outcomes {
@@ -347,7 +408,7 @@ fn print_table(outcomes: &[Outcome]) -> String {
             .map(|(k, v)| format!("{k} {v}"))
             .collect();
         t += &format!(
-            "{:<40} {:>11} {:>8} {:>8} {:>8.1}  {}\n",
+            "{:<40} {:>15} {:>8} {:>8} {:>8.1}  {}\n",
             name,
             o.status,
             o.frames_analysed,
@@ -716,24 +777,64 @@ mod tests {
     }
 
     #[test]
-    fn done_marker_bytes_are_those_of_the_json_object_it_replaced() {
-        let m = DoneMarker {
-            options: "{\"stride\":2}".into(),
-            size: 123,
-            tool_version: "9.9.9".into(),
-            video: "day 1/dive \u{e9}.mp4".into(),
-        };
-        let old = serde_json::json!({
-            "video": m.video,
-            "size": m.size,
-            "options": m.options,
-            "tool_version": m.tool_version,
-        });
-        assert_eq!(serde_json::to_string(&m).unwrap(), old.to_string());
-        let back: DoneMarker = serde_json::from_str(&old.to_string()).unwrap();
-        assert_eq!(back, m);
+    fn done_markers_from_before_the_status_read_as_done() {
+        // The bytes a marker had before `status`, `exit_code` and `error`.
+        let old = r#"{"options":"{\"stride\":2}","size":123,"tool_version":"0.1.0","video":"day 1/dive \u00e9.mp4"}"#;
+        let m: DoneMarker = serde_json::from_str(old).unwrap();
+        assert_eq!((m.status.as_str(), m.exit_code, m.error), ("done", 0, None));
+        assert_eq!((m.options.as_str(), m.size), ("{\"stride\":2}", 123));
+        assert_eq!(m.video, "day 1/dive \u{e9}.mp4");
         let bare: DoneMarker = serde_json::from_str("{\"options\":\"x\",\"more\":1}").unwrap();
         assert_eq!(bare.options, "x");
+    }
+
+    #[test]
+    fn finished_runs_are_marked_and_found_again_only_with_the_same_options_and_size() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("cut-0001");
+        let outcome = Outcome {
+            video: "cut.mp4".into(),
+            folder: Some("cut-0001".into()),
+            status: "partial",
+            exit_code: Some(exit::PARTIAL),
+            frames_analysed: 21,
+            frames_failed: 0,
+            suggestions: BTreeMap::new(),
+            seconds: 1.0,
+            error: Some("stream ended after 21 of 48 frames".into()),
+        };
+        // The folder need not exist yet (a video that failed on opening).
+        mark_finished(&folder, Path::new("cut.mp4"), 99, "{}", "partial", &outcome).unwrap();
+        let marker = folder.join(DONE_MARKER);
+        let m = earlier_run(&marker, "{}", 99).unwrap();
+        assert_eq!((m.status.as_str(), m.exit_code), ("partial", 5));
+        assert_eq!(
+            m.error.as_deref(),
+            Some("stream ended after 21 of 48 frames")
+        );
+        assert!(earlier_run(&marker, "{\"stride\":2}", 99).is_none());
+        assert!(
+            earlier_run(&marker, "{}", 100).is_none(),
+            "the file changed"
+        );
+        let text = std::fs::read_to_string(&marker).unwrap();
+        assert!(
+            text.starts_with("{\"error\":"),
+            "fields in name order: {text}"
+        );
+    }
+
+    #[test]
+    fn resume_skips_finished_runs_unless_their_class_is_retried() {
+        assert_eq!(skipped_as("done", true, true), Some("skipped"));
+        assert_eq!(skipped_as("partial", false, false), Some("skipped_partial"));
+        assert_eq!(skipped_as("partial", false, true), Some("skipped_partial"));
+        assert_eq!(skipped_as("partial", true, false), None);
+        assert_eq!(skipped_as("failed", false, false), Some("skipped_failed"));
+        assert_eq!(skipped_as("failed", true, false), Some("skipped_failed"));
+        assert_eq!(skipped_as("failed", false, true), None);
+        assert_eq!(skipped_as("interrupted", false, false), None);
+        assert_eq!(skipped_as("", false, false), None);
     }
 
     #[test]
