@@ -270,7 +270,7 @@ pub struct GuideRunArgs {
     /// Also write each analysed frame's intermediate images (what each stage saw: analysed frame, overlay mask, line mask, edges) to DIR/frame_NNNNNN/, as the pipeline ran them.
     #[arg(long, value_name = "DIR")]
     pub debug_stages: Option<PathBuf>,
-    /// No progress line on stderr.
+    /// No progress on stderr (by default a drawn bar on a terminal, else a plain line every 10 s; batch: a line per video), no closing line.
     #[arg(long, short)]
     pub quiet: bool,
     #[command(flatten)]

@@ -18,6 +18,7 @@ pub mod output;
 pub mod params;
 pub mod pipeline;
 pub mod plate_track;
+pub mod progress;
 pub mod report;
 pub mod resources;
 pub mod runner;

@@ -164,6 +164,7 @@ fn shards_partition_the_sorted_list_exactly() {
             .output()
             .unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(stderr(&o), "", "-q: no progress, no table");
         let doc = batch_json(&out, &format!("batch.shard-{i}-of-3.json"));
         let mine: Vec<String> = statuses(&doc).into_iter().map(|(v, _)| v).collect();
         assert_eq!(mine.len(), if i < 2 { 2 } else { 1 }, "{mine:?}");

@@ -428,3 +428,49 @@ fn read_text_lists_the_plates_of_a_video_in_labels_json() {
         "an inventory without --read-text"
     );
 }
+
+#[test]
+fn progress_off_a_terminal_is_plain_lines_and_quiet_is_silent() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = fixture("module_sweep.mp4");
+    let guide = |out: &str, extra: &[&str]| {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "guide",
+            clip.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--png-every",
+            "0",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    // stderr is a pipe here, never a terminal.
+    let o = guide("quiet", &["-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "", "nothing at all with -q");
+    let o = guide("shown", &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        !err.contains('\r') && !err.contains('\x1b'),
+        "no bar drawn off a terminal: {err:?}"
+    );
+    let lines: Vec<&str> = err.lines().collect();
+    // Progress lines (one every 10 s: none on a fast machine) say their
+    // frames out of the 48 reported; the last line closes the run.
+    for l in &lines[..lines.len() - 1] {
+        assert!(
+            l.starts_with("rovvision: module_sweep.mp4: ") && l.contains("/48 frames"),
+            "{l}"
+        );
+    }
+    assert!(
+        lines
+            .last()
+            .unwrap()
+            .starts_with("rovvision: 48 frames analysed in"),
+        "{err}"
+    );
+}

@@ -6,10 +6,10 @@ use anyhow::{Context, Result};
 use rovvision::error::{exit, exit_code_of, one_line, usage_error};
 use rovvision::interrupt;
 use rovvision::output::write_atomic;
+use rovvision::progress::{BatchProgress, ProgressMode};
 use rovvision::runner::FRAMES_DELIVERED;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -436,9 +436,9 @@ struct Plan {
     jobs: usize,
     /// Worker threads for each video's run.
     threads: u64,
-    /// Progress on stderr (not `--quiet`); a progress line when a terminal.
-    shown: bool,
-    terminal: bool,
+    /// Progress on stderr: bars on a terminal, a line per video
+    /// elsewhere, nothing with `--quiet`.
+    mode: ProgressMode,
 }
 
 /// Checks the options, lists and shards the videos and shares the cores.
@@ -468,8 +468,7 @@ fn plan(args: &BatchArgs) -> Result<Plan> {
     // Share the cores: each of the jobs gets its part for its workers.
     let threads = (rovvision::runner::default_threads() / jobs).max(1) as u64;
     rovvision::runner::set_concurrent_runs(jobs);
-    let shown = !args.run.quiet;
-    let terminal = shown && std::io::stderr().is_terminal();
+    let mode = ProgressMode::for_stderr(args.run.quiet);
     Ok(Plan {
         index,
         count,
@@ -478,8 +477,7 @@ fn plan(args: &BatchArgs) -> Result<Plan> {
         options,
         jobs,
         threads,
-        shown,
-        terminal,
+        mode,
     })
 }
 
@@ -490,6 +488,7 @@ struct Progress {
     finished: AtomicUsize,
     outcomes: Mutex<Vec<Option<Outcome>>>,
     frames_at_start: u64,
+    shown: BatchProgress,
 }
 
 /// One job: takes the next video not yet taken until none is left or a
@@ -501,51 +500,37 @@ fn run_jobs(args: &BatchArgs, plan: &Plan, progress: &Progress) {
         }
         let i = progress.next.fetch_add(1, Ordering::SeqCst);
         let Some(video) = plan.mine.get(i) else { break };
-        let o = process(args, video, &plan.options, plan.threads);
+        let o = progress
+            .shown
+            .run_video(|| process(args, video, &plan.options, plan.threads));
         let n = progress.finished.fetch_add(1, Ordering::SeqCst) + 1;
-        if plan.shown {
-            if plan.terminal {
-                eprint!("\r\x1b[2K");
-            }
-            eprintln!(
-                "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
-                plan.mine.len(),
-                o.status,
-                o.video,
-                o.frames_analysed,
-                o.seconds,
-                o.error
-                    .as_ref()
-                    .map_or(String::new(), |e| format!(" ({e})"))
-            );
-        }
+        progress.shown.video_finished(&format!(
+            "rovvision batch: [{n}/{}] {} {}: {} frames in {:.1} s{}",
+            plan.mine.len(),
+            o.status,
+            o.video,
+            o.frames_analysed,
+            o.seconds,
+            o.error
+                .as_ref()
+                .map_or(String::new(), |e| format!(" ({e})"))
+        ));
         progress.outcomes.lock().unwrap()[i] = Some(o);
     }
 }
 
-/// A progress line: videos, frames, frames/s and an estimate of the time
-/// left from the videos finished so far; until all are done or a signal.
+/// The frames and frames/s of all the videos on the batch's bar, twice a
+/// second, until all are done or a signal.
 fn show_progress(plan: &Plan, progress: &Progress) {
     let total = plan.mine.len();
     while progress.finished.load(Ordering::SeqCst) < total
         && !interrupt::STOP.load(Ordering::SeqCst)
     {
         std::thread::sleep(std::time::Duration::from_millis(500));
-        let done = progress.finished.load(Ordering::SeqCst);
         let frames = FRAMES_DELIVERED.load(Ordering::Relaxed) - progress.frames_at_start;
-        let secs = progress.started.elapsed().as_secs_f64();
-        let eta = if done > 0 {
-            format!(
-                ", about {:.0} s left",
-                secs / done as f64 * (total - done) as f64
-            )
-        } else {
-            String::new()
-        };
-        eprint!(
-            "\r\x1b[2Krovvision batch: {done}/{total} videos, {frames} frames, {:.1} frames/s{eta}",
-            frames as f64 / secs.max(1e-9)
-        );
+        progress
+            .shown
+            .frames(frames, progress.started.elapsed().as_secs_f64());
     }
 }
 
@@ -558,18 +543,17 @@ fn run_all(args: &BatchArgs, plan: &Plan, started: Instant) -> Vec<Outcome> {
         finished: AtomicUsize::new(0),
         outcomes: Mutex::new(vec![None; plan.mine.len()]),
         frames_at_start: FRAMES_DELIVERED.load(Ordering::Relaxed),
+        shown: BatchProgress::new(plan.mine.len() as u64, plan.mode),
     };
     std::thread::scope(|scope| {
         for _ in 0..plan.jobs {
             scope.spawn(|| run_jobs(args, plan, &progress));
         }
-        if plan.terminal {
+        if plan.mode == ProgressMode::Bar {
             scope.spawn(|| show_progress(plan, &progress));
         }
     });
-    if plan.terminal {
-        eprint!("\r\x1b[2K");
-    }
+    progress.shown.finish();
     progress
         .outcomes
         .into_inner()
@@ -676,7 +660,7 @@ fn write_summary(
 
 pub fn batch(args: &BatchArgs) -> Result<i32> {
     let plan = plan(args)?;
-    if plan.shown {
+    if plan.mode != ProgressMode::Off {
         eprintln!(
             "rovvision batch: {} of {} videos (shard {}/{}), {} at a time -> {}",
             plan.mine.len(),
@@ -694,7 +678,7 @@ pub fn batch(args: &BatchArgs) -> Result<i32> {
         .all(|o| o.status == "done" || o.status == "skipped");
     write_summary(args, &plan, &outcomes, ok, started)?;
     write_plates(args, &plan, &outcomes)?;
-    if plan.shown {
+    if plan.mode != ProgressMode::Off {
         eprint!("{}", print_table(&outcomes));
     }
     Ok(match interrupt::received() {

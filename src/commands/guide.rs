@@ -15,6 +15,7 @@ use rovvision::inventory::Inventory;
 use rovvision::output::{self, JsonlWriter, OutputDir, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
+use rovvision::progress::{expected_frames, Progress, ProgressMode};
 use rovvision::report::GuidanceLine;
 use rovvision::runner::{
     configure_opencv_threads, run_frames, DecodeStats, FrameResult, RunOptions,
@@ -26,7 +27,6 @@ use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -64,7 +64,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
         max_frames: None,
         debug_stages: args.debug_stages.clone(),
     };
-    let mut sink = FrameSink::open(args, &pipeline, &out, &info, started)?;
+    let mut sink = FrameSink::open(args, &pipeline, &out, &info)?;
     let stats = run_frames(
         &mut source,
         &pipeline,
@@ -132,9 +132,8 @@ struct FrameSink<'a> {
     video: Option<VideoOut>,
     filter: VideoFilter,
     tally: Tally,
-    started: Instant,
-    /// When the progress line was last drawn; `None`: no progress line.
-    last_progress: Option<Instant>,
+    /// A bar on a terminal, plain lines elsewhere, nothing with `-q`.
+    progress: Progress,
     /// The plates read, by text (`--read-text`): `labels.json`.
     inventory: Option<Inventory>,
 }
@@ -145,7 +144,6 @@ impl<'a> FrameSink<'a> {
         pipeline: &'a Pipeline,
         out: &'a OutputDir,
         info: &VideoInfo,
-        started: Instant,
     ) -> Result<Self> {
         let jsonl = out.guidance_writer()?;
         let video = if args.video_out {
@@ -164,7 +162,17 @@ impl<'a> FrameSink<'a> {
         } else {
             None
         };
-        let progress = !args.quiet && std::io::stderr().is_terminal();
+        let progress = Progress::for_video(
+            expected_frames(
+                info.frames_reported,
+                info.fps,
+                args.stride,
+                args.start,
+                args.end,
+            ),
+            &args.video.file_name().unwrap_or_default().to_string_lossy(),
+            ProgressMode::for_stderr(args.quiet),
+        );
         Ok(FrameSink {
             args,
             pipeline,
@@ -182,8 +190,7 @@ impl<'a> FrameSink<'a> {
                 timeline: timeline::Timeline::new(TIMELINE_POINTS),
                 plates: Vec::new(),
             },
-            started,
-            last_progress: progress.then(Instant::now),
+            progress,
             inventory: pipeline.params().labels.read_text.then(Inventory::default),
         })
     }
@@ -241,24 +248,13 @@ impl<'a> FrameSink<'a> {
         Ok(())
     }
 
-    /// At most once a second, on a terminal only.
     fn show_progress(&mut self) {
-        let Some(last) = self.last_progress else {
-            return;
-        };
-        if last.elapsed().as_secs_f64() >= 1.0 {
-            self.last_progress = Some(Instant::now());
-            let analysed = self.tally.analysed;
-            let fps = analysed as f64 / self.started.elapsed().as_secs_f64();
-            eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
-        }
+        self.progress.advance(self.tally.analysed);
     }
 
     /// Closes the guidance file and the video; what the frames added up to.
     fn finish(self) -> Result<Tally> {
-        if self.last_progress.is_some() {
-            eprintln!();
-        }
+        self.progress.finish(None);
         self.jsonl.finish()?;
         if let Some(v) = self.video {
             v.finish()?;
