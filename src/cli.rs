@@ -47,6 +47,31 @@ pub enum Command {
     Departures(ListArgs),
     /// List every analysis parameter: option, default, unit, valid range, scaling with the frame, group, meaning.
     Params(ListArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to stdout, made from these command definitions.
+    Completions(CompletionsArgs),
+    /// Print the man page (roff) to stdout, or write one page per command into a folder (--dir).
+    Man(ManArgs),
+}
+
+#[derive(Args, Debug)]
+#[command(after_help = "Install, for example:\n  \
+rovvision completions bash > /etc/bash_completion.d/rovvision\n  \
+rovvision completions zsh > /usr/local/share/zsh/site-functions/_rovvision\n  \
+rovvision completions fish > ~/.config/fish/completions/rovvision.fish")]
+pub struct CompletionsArgs {
+    /// The shell whose completion script to print.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}
+
+#[derive(Args, Debug)]
+#[command(after_help = "Install, for example:\n  \
+rovvision man > /usr/local/share/man/man1/rovvision.1\n  \
+rovvision man --dir /usr/local/share/man/man1   (rovvision.1, rovvision-guide.1, ...)")]
+pub struct ManArgs {
+    /// Instead of printing the top-level page (which lists the commands), write it as rovvision.1 and a page per command (rovvision-guide.1, rovvision-batch.1, ...) into DIR, created if missing; the paths written are printed.
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

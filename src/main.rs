@@ -31,6 +31,8 @@ fn main() {
         Command::Diff(args) => commands::diff::diff(args),
         Command::Departures(args) => commands::departures(args),
         Command::Params(args) => commands::params(args),
+        Command::Completions(args) => commands::shell::completions(args),
+        Command::Man(args) => commands::shell::man(args),
         Command::Batch(args) => {
             rovvision::interrupt::install();
             commands::batch::batch(args)

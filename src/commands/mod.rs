@@ -5,6 +5,7 @@ pub mod bench;
 pub mod diff;
 pub mod eval;
 mod guide;
+pub mod shell;
 pub mod sim;
 pub mod synth;
 
