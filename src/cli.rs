@@ -48,6 +48,31 @@ pub enum Command {
     Departures(ListArgs),
     /// List every analysis parameter: option, default, unit, valid range, scaling with the frame, group, meaning.
     Params(ListArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to stdout, made from these command definitions.
+    Completions(CompletionsArgs),
+    /// Print the man page (roff) to stdout, or write one page per command into a folder (--dir).
+    Man(ManArgs),
+}
+
+#[derive(Args, Debug)]
+#[command(after_help = "Install, for example:\n  \
+rovvision completions bash > /etc/bash_completion.d/rovvision\n  \
+rovvision completions zsh > /usr/local/share/zsh/site-functions/_rovvision\n  \
+rovvision completions fish > ~/.config/fish/completions/rovvision.fish")]
+pub struct CompletionsArgs {
+    /// The shell whose completion script to print.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}
+
+#[derive(Args, Debug)]
+#[command(after_help = "Install, for example:\n  \
+rovvision man > /usr/local/share/man/man1/rovvision.1\n  \
+rovvision man --dir /usr/local/share/man/man1   (rovvision.1, rovvision-guide.1, ...)")]
+pub struct ManArgs {
+    /// Instead of printing the top-level page (which lists the commands), write it as rovvision.1 and a page per command (rovvision-guide.1, rovvision-batch.1, ...) into DIR, created if missing; the paths written are printed.
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -93,7 +118,8 @@ pub struct DiffArgs {
 #[derive(Args, Debug)]
 #[command(
     after_help = "Exit codes: 0 every video done (or done before with the same options), \
-1 some video failed or is partial (see batch.json), 2 invalid usage, 130/143 interrupted.\n\n\
+1 some video failed or is partial, in this run or skipped as such from an earlier one \
+(see batch.json), 2 invalid usage, 130/143 interrupted.\n\n\
 Shards default from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) and SLURM_ARRAY_TASK_COUNT, \
 JOB_COMPLETION_INDEX (Kubernetes Indexed Jobs) or AWS_BATCH_JOB_ARRAY_INDEX; with the last two \
 give --shard-count."
@@ -107,9 +133,15 @@ pub struct BatchArgs {
     /// Output directory: one folder per video (<name>-<hash of path, size and options>) and batch.json.
     #[arg(long, short)]
     pub out: PathBuf,
-    /// Skip videos done before with the same options and redo partial ones (the default).
+    /// Skip videos finished before with the same options and file size (the default): done, partial (exit 5) and failed ones alike, each listed with its earlier status; interrupted ones are redone.
     #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Redo videos whose earlier run was partial (damaged: unreadable frames or a stream that ended early).
+    #[arg(long, conflicts_with = "force")]
+    pub retry_partial: bool,
+    /// Redo videos whose earlier run failed (not a readable video, output not writable, internal error).
+    #[arg(long, conflicts_with = "force")]
+    pub retry_failed: bool,
     /// Redo every video, done or not.
     #[arg(long)]
     pub force: bool,
@@ -298,7 +330,7 @@ pub struct GuideRunArgs {
     /// Also write each analysed frame's intermediate images (what each stage saw: analysed frame, overlay mask, line mask, edges) to DIR/frame_NNNNNN/, as the pipeline ran them.
     #[arg(long, value_name = "DIR")]
     pub debug_stages: Option<PathBuf>,
-    /// No progress line on stderr.
+    /// No progress on stderr (by default a drawn bar on a terminal, else a plain line every 10 s; batch: a line per video), no closing line.
     #[arg(long, short)]
     pub quiet: bool,
     #[command(flatten)]

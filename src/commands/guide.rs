@@ -16,6 +16,7 @@ use rovvision::latency::{LatencyHistogram, LatencySummary};
 use rovvision::output::{self, GuidanceOut, OutputDir, StdoutClosed, GUIDANCE_FILE, SUMMARY_FILE};
 use rovvision::params::Params;
 use rovvision::pipeline::{Pipeline, StageTimings};
+use rovvision::progress::{expected_frames, Progress, ProgressMode};
 use rovvision::report::GuidanceLine;
 use rovvision::runner::{
     configure_opencv_threads, run_frames, DecodeStats, FrameResult, RunOptions,
@@ -28,7 +29,6 @@ use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, InputKind, LiveOptions, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -89,7 +89,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
             .filter(|_| info.live)
             .map(|d| Duration::from_secs_f64(d / 1000.0)),
     };
-    let mut sink = FrameSink::open(args, &pipeline, out.as_ref(), &info, started)?;
+    let mut sink = FrameSink::open(args, &pipeline, out.as_ref(), &info)?;
     let stats = match run_frames(
         &mut source,
         &pipeline,
@@ -213,9 +213,8 @@ struct FrameSink<'a> {
     video: Option<VideoOut>,
     filter: VideoFilter,
     tally: Tally,
-    started: Instant,
-    /// When the progress line was last drawn; `None`: no progress line.
-    last_progress: Option<Instant>,
+    /// A bar on a terminal, plain lines elsewhere, nothing with `-q`.
+    progress: Progress,
     /// The plates read, by text (`--read-text`): `labels.json`.
     inventory: Option<Inventory>,
 }
@@ -226,7 +225,6 @@ impl<'a> FrameSink<'a> {
         pipeline: &'a Pipeline,
         out: Option<&'a OutputDir>,
         info: &VideoInfo,
-        started: Instant,
     ) -> Result<Self> {
         let guidance = match out {
             Some(out) => GuidanceOut::File(out.guidance_writer()?),
@@ -258,7 +256,22 @@ impl<'a> FrameSink<'a> {
             }
             None => None,
         };
-        let progress = !args.quiet && std::io::stderr().is_terminal();
+        let progress = Progress::for_video(
+            expected_frames(
+                info.frames_reported,
+                info.fps,
+                args.stride,
+                args.start,
+                args.end,
+            ),
+            &args.video.file_name().unwrap_or_default().to_string_lossy(),
+            match ProgressMode::for_stderr(args.quiet) {
+                // With --out - stderr carries the summary line: no plain
+                // progress lines in a log beside it (a drawn bar clears).
+                ProgressMode::Lines if out.is_none() => ProgressMode::Off,
+                mode => mode,
+            },
+        );
         Ok(FrameSink {
             args,
             pipeline,
@@ -280,8 +293,7 @@ impl<'a> FrameSink<'a> {
                 timeline: timeline::Timeline::new(TIMELINE_POINTS),
                 plates: Vec::new(),
             },
-            started,
-            last_progress: progress.then(Instant::now),
+            progress,
             inventory: out.and(pipeline.params().labels.read_text.then(Inventory::default)),
         })
     }
@@ -346,24 +358,13 @@ impl<'a> FrameSink<'a> {
         Ok(())
     }
 
-    /// At most once a second, on a terminal only.
     fn show_progress(&mut self) {
-        let Some(last) = self.last_progress else {
-            return;
-        };
-        if last.elapsed().as_secs_f64() >= 1.0 {
-            self.last_progress = Some(Instant::now());
-            let analysed = self.tally.analysed;
-            let fps = analysed as f64 / self.started.elapsed().as_secs_f64();
-            eprint!("\rrovvision: {analysed} frames analysed ({fps:.1} frames/s)   ");
-        }
+        self.progress.advance(self.tally.analysed);
     }
 
     /// Closes the guidance file and the video; what the frames added up to.
     fn finish(self) -> Result<Tally> {
-        if self.last_progress.is_some() {
-            eprintln!();
-        }
+        self.progress.finish(None);
         self.guidance.finish()?;
         if let Some(subs) = self.subtitles {
             let end = self.last_pts_ms.map_or(0.0, |t| t + self.frame_interval_ms);
