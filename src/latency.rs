@@ -52,10 +52,17 @@ impl LatencyHistogram {
         }
         let rank = ((q.clamp(0.0, 1.0) * self.count as f64).ceil() as u64).max(1);
         let mut seen = 0u64;
+        let last = self.bins.len() - 1;
         for (i, n) in self.bins.iter().enumerate() {
             seen += *n as u64;
             if seen >= rank {
-                return Some(((i as f64 + 0.5) * BIN_MS).min(self.max_ms));
+                // The last bin holds everything beyond the range: its
+                // middle would understate them.
+                return Some(if i == last {
+                    self.max_ms
+                } else {
+                    ((i as f64 + 0.5) * BIN_MS).min(self.max_ms)
+                });
             }
         }
         Some(self.max_ms)

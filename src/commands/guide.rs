@@ -29,6 +29,7 @@ use rovvision::timeline::{self, TimelinePoint};
 use rovvision::video::{Codec, InputKind, LiveOptions, VideoInfo, VideoOut, VideoSource};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -267,8 +268,12 @@ impl<'a> FrameSink<'a> {
             &args.video.file_name().unwrap_or_default().to_string_lossy(),
             match ProgressMode::for_stderr(args.quiet) {
                 // With --out - stderr carries the summary line: no plain
-                // progress lines in a log beside it (a drawn bar clears).
+                // progress lines in a log beside it, and no bar drawn
+                // between the guidance lines on the same terminal.
                 ProgressMode::Lines if out.is_none() => ProgressMode::Off,
+                ProgressMode::Bar if out.is_none() && std::io::stdout().is_terminal() => {
+                    ProgressMode::Off
+                }
                 mode => mode,
             },
         );
