@@ -297,6 +297,17 @@ fn label_text(v: &Value) -> Option<String> {
 /// (issue 21: about 36 px for a legible tag).
 pub const LEGIBLE_MIN_PX: f64 = 36.0;
 
+/// A plate a reading should get (issue 21: "whole, clean and large"): at
+/// least [`LEGIBLE_MIN_PX`] on its short side and, where the frame size is
+/// known, not cut by the frame's edge (a truth box is clipped to the
+/// frame, so a cut plate touches it).
+fn is_legible(b: [f64; 4], frame: Option<(f64, f64)>) -> bool {
+    let whole = frame.is_none_or(|(w, h)| {
+        b[0] >= 0.5 && b[1] >= 0.5 && b[0] + b[2] <= w - 0.5 && b[1] + b[3] <= h - 0.5
+    });
+    whole && b[2].min(b[3]) >= LEGIBLE_MIN_PX
+}
+
 /// Reads a `[x, y, w, h]` array; anything else is not a box.
 fn as_box(v: &Value) -> Option<[f64; 4]> {
     let a = v.as_array()?;
@@ -322,6 +333,11 @@ struct TruthFrame {
     /// Optional: labels in view whose text cannot be seen (too dim, or
     /// under the overlay).
     faint_labels: Vec<[f64; 4]>,
+    /// Each faint label's text, where the truth gives one.
+    faint_texts: Vec<Option<String>>,
+    /// The frame's width and height, where the truth gives them: a plate
+    /// touching the frame's edge is cut, not whole.
+    frame_size: Option<(f64, f64)>,
     scenario: Option<String>,
 }
 
@@ -351,6 +367,17 @@ impl TruthFrame {
         let labels = label_boxes(v);
         let label_texts = label_texts(v);
         let faint_labels = boxes("faint_labels");
+        let faint_texts = v
+            .get("faint_labels")
+            .and_then(Value::as_array)
+            .map(|a| {
+                a.iter()
+                    .filter(|l| as_label_box(l).is_some())
+                    .map(label_text)
+                    .collect()
+            })
+            .unwrap_or_default();
+        let size = |k: &str| v.get(k).and_then(Value::as_f64);
         Ok(TruthFrame {
             frame,
             psi_deg,
@@ -359,6 +386,8 @@ impl TruthFrame {
             labels,
             label_texts,
             faint_labels,
+            faint_texts,
+            frame_size: size("width").zip(size("height")),
             scenario: v
                 .get("scenario")
                 .and_then(Value::as_str)
@@ -439,35 +468,35 @@ struct TextScore {
 }
 
 /// Each detection matched to a visible plate with a text: a legible one
-/// read exactly counts for recall; every text given that is not its
-/// plate's (or is given on no visible plate) is a wrong read.
-fn score_texts(
-    detections: &[[f64; 4]],
-    read: &[Option<String>],
-    visible: &[[f64; 4]],
-    truth: &[Option<String>],
-) -> TextScore {
+/// (whole, large: [`is_legible`]) read exactly counts for recall. Every
+/// text given that is not its plate's is a wrong read; the plate may be
+/// a faint one (matched after the visible, as for label scoring), whose
+/// text read right is no error, and a text on no plate is wrong.
+fn score_texts(detections: &[[f64; 4]], read: &[Option<String>], t: &TruthFrame) -> TextScore {
     let mut used = vec![false; detections.len()];
-    let pairs = matched_pairs(detections, &mut used, visible);
+    let pairs = matched_pairs(detections, &mut used, &t.labels);
+    let faint_pairs = matched_pairs(detections, &mut used, &t.faint_labels);
     let mut s = TextScore::default();
     let text_of = |d: usize| read.get(d).cloned().flatten();
     for d in 0..detections.len() {
         let Some(got) = text_of(d) else { continue };
         s.reads += 1;
-        let want = pairs
-            .iter()
-            .find(|(pd, _)| *pd == d)
-            .and_then(|(_, t)| truth.get(*t).cloned().flatten());
+        let of = |pairs: &[(usize, usize)], texts: &[Option<String>]| {
+            pairs
+                .iter()
+                .find(|(pd, _)| *pd == d)
+                .and_then(|(_, t)| texts.get(*t).cloned().flatten())
+        };
+        let want = of(&pairs, &t.label_texts).or_else(|| of(&faint_pairs, &t.faint_texts));
         if want.as_deref() != Some(got.as_str()) {
             s.wrong += 1;
         }
     }
-    for (d, t) in pairs {
-        let Some(want) = truth.get(t).cloned().flatten() else {
+    for (d, i) in pairs {
+        let Some(want) = t.label_texts.get(i).cloned().flatten() else {
             continue;
         };
-        let b = visible[t];
-        if b[2].min(b[3]) >= LEGIBLE_MIN_PX {
+        if is_legible(t.labels[i], t.frame_size) {
             s.legible += 1;
             s.exact += usize::from(text_of(d).as_deref() == Some(want.as_str()));
         }
@@ -561,7 +590,7 @@ impl FrameScore {
         let detections = g.map(label_boxes).unwrap_or_default();
         let labels = score_labels(&detections, &t.labels, &t.faint_labels);
         let read = g.map(label_texts).unwrap_or_default();
-        let texts = score_texts(&detections, &read, &t.labels, &t.label_texts);
+        let texts = score_texts(&detections, &read, t);
 
         // An unguided frame claims nothing, so it is not a false structure.
         let false_structure = (!vis).then(|| {
@@ -969,6 +998,39 @@ mod tests {
         let m = overall(&[g], &[t]);
         assert_eq!((m.label_tp, m.label_fp, m.label_fn), (1, 0, 1));
         assert_eq!((m.label_faint, m.label_faint_hits), (1, 1));
+    }
+
+    #[test]
+    fn texts_count_whole_large_plates_for_recall_and_a_faint_plate_read_right_is_no_error() {
+        let mut t = labelled_truth(0, &[]);
+        t["width"] = json!(640.0);
+        t["height"] = json!(360.0);
+        t["labels"] = json!([
+            {"bbox": [10.0, 10.0, 100.0, 40.0], "text": "HV-07"},
+            // Cut by the frame's right edge: not legible, whoever reads it.
+            {"bbox": [560.0, 10.0, 80.0, 40.0], "text": "PV-01"},
+        ]);
+        t["faint_labels"] = json!([{"bbox": [300.0, 200.0, 90.0, 40.0], "text": "XV-21"}]);
+        let read = |texts: [Option<&str>; 3]| {
+            let boxes = [
+                [10.0, 10.0, 100.0, 40.0],
+                [560.0, 10.0, 80.0, 40.0],
+                [300.0, 200.0, 90.0, 40.0],
+            ];
+            let labels: Vec<Value> = boxes
+                .iter()
+                .zip(texts)
+                .map(|(b, t)| json!({"bbox": b, "text": t}))
+                .collect();
+            json!({"frame": 0, "rotation": null, "translation": null,
+                   "labels": labels, "suggestion": "search"})
+        };
+        let m = overall(&[read([Some("HV-07"), None, Some("XV-21")])], &[t.clone()]);
+        assert_eq!((m.text_legible, m.text_exact), (1, 1));
+        assert_eq!((m.text_reads, m.text_wrong), (2, 0));
+        let m = overall(&[read([Some("HV-01"), Some("PV-01"), Some("XV-27")])], &[t]);
+        assert_eq!((m.text_legible, m.text_exact), (1, 0));
+        assert_eq!((m.text_reads, m.text_wrong), (3, 2));
     }
 
     #[test]
