@@ -203,6 +203,12 @@ impl VideoSource {
             return Self::open(path);
         }
         match kind {
+            // Nothing would ever come: FFmpeg would wait for a video typed in.
+            InputKind::Stdin if std::io::IsTerminal::is_terminal(&std::io::stdin()) => {
+                return Err(input_error(
+                    "'-' reads a video stream from stdin, but stdin is a terminal: pipe one in (ffmpeg ... -f mpegts - | rovvision guide -)",
+                ))
+            }
             InputKind::Device => check_input_file_or_device(path)?,
             InputKind::Sdp => check_input_file(path, "SDP file")?,
             _ => {}
