@@ -86,6 +86,11 @@ mod tests {
         let now = rss_bytes().unwrap();
         let peak = peak_rss_bytes().unwrap();
         assert!(now >= 64 << 20, "resident {now} with a 64 MiB block");
-        assert!(peak >= now, "peak {peak} below resident {now}");
+        // The kernel's per-thread RSS counters are folded in lazily: two
+        // readings a moment apart can disagree by a few hundred KiB
+        // (a CI run read a peak 96 KiB below the resident size).
+        let slack = 4 << 20;
+        assert!(peak + slack >= now, "peak {peak} below resident {now}");
+        assert!(peak >= 64 << 20, "peak {peak} below the 64 MiB block");
     }
 }
