@@ -479,7 +479,14 @@ impl LiveFeed {
         let named = shown.clone();
         std::thread::spawn(move || {
             let started = open_live_capture(&kind, &path, &options)
-                .and_then(|cap| Decoder::start(cap, &shown, true));
+                .and_then(|cap| Decoder::start(cap, &shown, true))
+                .map_err(|e| match kind {
+                    InputKind::Stdin => input_error(format!(
+                        "{}; through a pipe FFmpeg cannot seek: send MPEG-TS or Matroska, or an MP4 with its index at the front (ffmpeg -movflags +faststart)",
+                        crate::error::one_line(&e)
+                    )),
+                    _ => e,
+                });
             match started {
                 Ok((decoder, info)) => {
                     if info_tx.send(Ok(info)).is_ok() {

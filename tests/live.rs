@@ -398,3 +398,29 @@ fn ctrl_c_ends_a_live_run_cleanly_with_its_lines_written() {
     let written = std::fs::read_to_string(&lines).unwrap().lines().count() as u64;
     assert_eq!(written, s["frames_analysed"].as_u64().unwrap());
 }
+
+#[test]
+fn an_mp4_with_its_index_at_the_end_through_a_pipe_is_an_input_error_that_says_what_to_send() {
+    let mut child = Command::new(bin())
+        .args(["guide", "-", "--out", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bytes = std::fs::read(fixture("module_sweep.mp4")).unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let feeder = std::thread::spawn(move || {
+        let _ = stdin.write_all(&bytes);
+    });
+    let o = wait_output(child, Duration::from_secs(30));
+    feeder.join().unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("faststart") && err.contains("MPEG-TS"),
+        "{err}"
+    );
+    assert!(o.stdout.is_empty());
+}
