@@ -14,6 +14,7 @@ fn main() {
     if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
         std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
     }
+    limit_tesseract_threads();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(err) => usage_exit(err),
@@ -46,6 +47,30 @@ fn main() {
         }
     };
     std::process::exit(code);
+}
+
+/// Tesseract (`--read-text`) runs OpenMP threads of its own for each
+/// reading: beside the analysis workers they cost more than they give
+/// (+45% wall with reading on a label-rich clip, +10% with one thread).
+/// The OpenMP runtime reads `OMP_THREAD_LIMIT` once, when it is loaded
+/// with the process, so setting it here is too late: a run that reads
+/// plates starts itself again with it set (same pid, arguments and
+/// descriptors). A limit the user set is kept.
+fn limit_tesseract_threads() {
+    const VAR: &str = "OMP_THREAD_LIMIT";
+    if std::env::var_os(VAR).is_some() || !std::env::args_os().any(|a| a == "--read-text") {
+        return;
+    }
+    use std::os::unix::process::CommandExt;
+    let mut args = std::env::args_os();
+    let argv0 = args.next().unwrap_or_default();
+    let err = std::process::Command::new("/proc/self/exe")
+        .arg0(argv0)
+        .args(args)
+        .env(VAR, "1")
+        .exec();
+    // Where the program cannot be started again it runs as it is, slower.
+    eprintln!("rovvision: warning: cannot limit Tesseract's threads ({err}); reading may be slow");
 }
 
 /// Help and version go out as clap writes them; a usage error is one line

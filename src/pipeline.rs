@@ -209,12 +209,34 @@ pub mod trace_images {
 
 pub struct Pipeline {
     params: Params,
+    /// Plates are read by the video's consumer, in frame order, only
+    /// while a plate's text is unresolved ([`crate::temporal::TextVote`]),
+    /// not by each frame's analysis.
+    defer_reading: bool,
 }
 
 impl Pipeline {
     /// `params` must have passed [`Params::validate`].
     pub fn new(params: Params) -> Self {
-        Pipeline { params }
+        Pipeline {
+            params,
+            defer_reading: false,
+        }
+    }
+
+    /// The pipeline of a video run: with `--read-text` the frames' plates
+    /// are read by [`crate::temporal::VideoFilter`], which follows each
+    /// plate and reads it only until its text is agreed (issue 21: "read
+    /// again only while unresolved"), instead of on every frame that
+    /// finds it.
+    pub fn deferring_reading(mut self) -> Self {
+        self.defer_reading = true;
+        self
+    }
+
+    /// Whether [`Pipeline::deferring_reading`] was asked for.
+    pub fn defers_reading(&self) -> bool {
+        self.defer_reading
     }
 
     pub fn params(&self) -> &Params {
@@ -279,7 +301,7 @@ impl Pipeline {
             a.timings.labels += seconds;
         }
         a.labels_carried = carried;
-        if p.labels.read_text && !carried {
+        if p.labels.read_text && !carried && !self.defer_reading {
             let clock = Instant::now();
             for label in &mut a.labels {
                 label.text = read_plate(bgr, label)?;

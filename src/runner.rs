@@ -247,7 +247,7 @@ pub fn analyse_video(
             .as_ref()
             .map_err(|e| anyhow::anyhow!("{}: frame {}: {e}", path.display(), r.pos.index))?
             .clone();
-        filter.apply(pipeline, r.pos.pts_ms, &mut a);
+        filter.apply(pipeline, r.pos.pts_ms, &mut a, &r.frame);
         out.push(crate::report::GuidanceLine::new(
             r.pos.index,
             r.pos.pts_ms,

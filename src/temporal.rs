@@ -15,6 +15,8 @@
 use crate::params::Departure;
 use crate::pipeline::{FrameAnalysis, Pipeline};
 use crate::stages::confidence::Candidate;
+use crate::stages::labels::{LabelBox, PlateText};
+use opencv::core::Mat;
 use std::collections::VecDeque;
 
 /// What a video's frames go through, in order, after the per-frame
@@ -38,7 +40,9 @@ impl VideoFilter {
     }
 
     /// Applies the filters to one frame's analysis (frames in order).
-    pub fn apply(&mut self, pipeline: &Pipeline, pts_ms: f64, a: &mut FrameAnalysis) {
+    /// `frame` is the decoded frame: a pipeline that defers reading
+    /// ([`Pipeline::deferring_reading`]) has its plates read here.
+    pub fn apply(&mut self, pipeline: &Pipeline, pts_ms: f64, a: &mut FrameAnalysis, frame: &Mat) {
         if let Some(t) = self.tracker.as_mut() {
             t.apply(pipeline, pts_ms, a);
         }
@@ -46,7 +50,16 @@ impl VideoFilter {
             g.apply(pipeline, pts_ms, a);
         }
         if let Some(v) = self.votes.as_mut() {
-            v.apply(a);
+            if pipeline.defers_reading() {
+                let mut seconds = 0.0;
+                {
+                    let mut reader = plate_reader(frame, &mut seconds);
+                    v.apply(a, Some(&mut reader));
+                }
+                a.timings.labels += seconds;
+            } else {
+                v.apply(a, None);
+            }
         }
     }
 }
@@ -109,7 +122,16 @@ impl PlateTrack {
 }
 
 impl TextVote {
-    pub fn apply(&mut self, a: &mut FrameAnalysis) {
+    /// Follows the frame's plates and gives each the text its track's
+    /// votes agree on. With `read`, a plate on a frame that found its
+    /// plates (not a carried one) is read by it, and voted, only while
+    /// its track has no text yet: a plate resolved once is not read
+    /// again. Without, the texts the frame's own reading gave are voted.
+    pub fn apply(
+        &mut self,
+        a: &mut FrameAnalysis,
+        mut read: Option<&mut PlateReader>,
+    ) {
         self.frame += 1;
         let frame = self.frame;
         self.tracks
@@ -139,6 +161,11 @@ impl TextVote {
             let track = &mut self.tracks[i];
             track.bbox = b;
             track.last_frame = frame;
+            if let Some(read) = read.as_mut() {
+                if !a.labels_carried && track.decision().is_none() {
+                    label.text = read(label);
+                }
+            }
             if let (false, Some(t)) = (a.labels_carried, label.text) {
                 let v = track
                     .votes
@@ -149,6 +176,25 @@ impl TextVote {
             }
             label.text = track.decision();
         }
+    }
+}
+
+/// What reads a plate for [`TextVote::apply`]: its text, where sure.
+pub type PlateReader<'a> = dyn FnMut(&LabelBox) -> Option<PlateText> + 'a;
+
+/// Reads a plate on `frame` for [`TextVote::apply`]; a reading that fails
+/// (an OpenCV error) gives no text, and the time goes to `seconds`.
+pub fn plate_reader<'a>(
+    frame: &'a Mat,
+    seconds: &'a mut f64,
+) -> impl FnMut(&LabelBox) -> Option<PlateText> + 'a {
+    move |label| {
+        let clock = std::time::Instant::now();
+        let text = crate::stages::plate_text::read_plate(frame, label)
+            .ok()
+            .flatten();
+        *seconds += clock.elapsed().as_secs_f64();
+        text
     }
 }
 
@@ -363,7 +409,7 @@ mod tests {
         let mut vote = TextVote::default();
         let shown = |vote: &mut TextVote, x, text, carried| {
             let mut a = plate_frame(&base, x, text, carried);
-            vote.apply(&mut a);
+            vote.apply(&mut a, None);
             a.labels[0].text.map(|t| t.as_str().to_string())
         };
         // One reading, then its carried frames: not yet.
@@ -384,6 +430,30 @@ mod tests {
         );
         // Another plate far away is another track.
         assert_eq!(shown(&mut vote, 500, Some("PV 01"), false), None);
+    }
+
+    #[test]
+    fn a_plate_is_read_only_until_its_text_is_agreed_and_never_on_carried_frames() {
+        let (_, base) = analysed(6.0);
+        let mut vote = TextVote::default();
+        let mut reads = 0;
+        let mut step = |vote: &mut TextVote, x, carried| {
+            let mut a = plate_frame(&base, x, None, carried);
+            let mut reader = |_: &LabelBox| {
+                reads += 1;
+                PlateText::new("HV-07", 0.9)
+            };
+            vote.apply(&mut a, Some(&mut reader));
+            a.labels[0].text.map(|t| t.as_str().to_string())
+        };
+        assert_eq!(step(&mut vote, 100, false), None);
+        assert_eq!(step(&mut vote, 102, true).as_deref(), None);
+        assert_eq!(step(&mut vote, 104, false).as_deref(), Some("HV-07"));
+        // Agreed: the frames after show it without reading it again.
+        for x in [106, 108, 110] {
+            assert_eq!(step(&mut vote, x, false).as_deref(), Some("HV-07"));
+        }
+        assert_eq!(reads, 2);
     }
 
     #[test]

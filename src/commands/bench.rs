@@ -10,6 +10,7 @@ use rovvision::pipeline::{Pipeline, StageTimings};
 use rovvision::report::GuidanceLine;
 use rovvision::resources::{cpu_seconds, peak_rss_bytes, reset_peak_rss};
 use rovvision::runner::{configure_opencv_threads, run_frames, RunOptions, StopFlag};
+use rovvision::temporal::VideoFilter;
 use rovvision::video::VideoSource;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -94,8 +95,11 @@ fn decode_only(args: &BenchArgs) -> Result<Pass> {
 fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Result<Pass> {
     let mut source = VideoSource::open(&args.video)?;
     let heights = (params.frame.analysis_height, params.label_height());
-    let pipeline = Pipeline::new(params);
+    let pipeline = Pipeline::new(params).deferring_reading();
     configure_opencv_threads(threads)?;
+    // What guide does to each frame after its analysis, in frame order:
+    // the reference track, the confidence gate, the plate texts.
+    let mut filter = VideoFilter::new(&pipeline);
     let opts = RunOptions {
         threads,
         max_frames: (args.frames > 0).then_some(args.frames),
@@ -107,6 +111,9 @@ fn analyse(args: &BenchArgs, name: &str, params: Params, threads: usize) -> Resu
     let mut sink = std::io::sink();
     run_frames(&mut source, &pipeline, &opts, &stop, |r| {
         if let Ok(a) = &r.analysis {
+            let mut a = a.clone();
+            filter.apply(&pipeline, r.pos.pts_ms, &mut a, &r.frame);
+            let a = &a;
             // The JSON line is made and serialised as `guide` does.
             serde_json::to_writer(&mut sink, &GuidanceLine::new(r.pos.index, r.pos.pts_ms, a))?;
             for (acc, v) in stages.iter_mut().zip(a.timings.values()) {

@@ -38,7 +38,8 @@ pub fn eval(args: &EvalArgs) -> Result<i32> {
     if let Some(set) = &args.set {
         let params = args.analysis.params();
         params.validate().map_err(usage_error)?;
-        let pipeline = Pipeline::new(params);
+        // Video runs: plates are read in frame order while unresolved.
+        let pipeline = Pipeline::new(params).deferring_reading();
         let mut gts: Vec<PathBuf> = std::fs::read_dir(set)
             .map_err(|e| input_error(format!("cannot read {}: {e}", set.display())))?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -64,7 +65,7 @@ pub fn eval(args: &EvalArgs) -> Result<i32> {
                     p.camera.tilt_deg = tilt;
                     p.validate()
                         .map_err(|e| input_error(format!("{}: {e}", gt.display())))?;
-                    own = Pipeline::new(p);
+                    own = Pipeline::new(p).deferring_reading();
                     &own
                 }
                 None => &pipeline,

@@ -70,7 +70,7 @@ pub fn guide(args: &GuideArgs) -> Result<i32> {
     } else {
         Some(OutputDir::prepare(&out_dir)?)
     };
-    let pipeline = Pipeline::new(params.clone());
+    let pipeline = Pipeline::new(params.clone()).deferring_reading();
     let threads = args.workers.threads();
     configure_opencv_threads(threads)?;
     let duration_ms = args.live.duration.map(|d| d * 1000.0);
@@ -309,7 +309,8 @@ impl<'a> FrameSink<'a> {
         let analysis = match &result.analysis {
             Ok(a) => {
                 tracked = a.clone();
-                self.filter.apply(self.pipeline, pos.pts_ms, &mut tracked);
+                self.filter
+                    .apply(self.pipeline, pos.pts_ms, &mut tracked, &result.frame);
                 &tracked
             }
             Err(e) => {
