@@ -127,11 +127,7 @@ impl TextVote {
     /// plates (not a carried one) is read by it, and voted, only while
     /// its track has no text yet: a plate resolved once is not read
     /// again. Without, the texts the frame's own reading gave are voted.
-    pub fn apply(
-        &mut self,
-        a: &mut FrameAnalysis,
-        mut read: Option<&mut PlateReader>,
-    ) {
+    pub fn apply(&mut self, a: &mut FrameAnalysis, mut read: Option<&mut PlateReader>) {
         self.frame += 1;
         let frame = self.frame;
         self.tracks
