@@ -430,6 +430,45 @@ fn read_text_lists_the_plates_of_a_video_in_labels_json() {
 }
 
 #[test]
+fn read_text_reads_the_fixture_plate_and_invents_none() {
+    if !can_read_plates() {
+        eprintln!("skipped: no Tesseract model (tesseract-ocr-eng)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run(&[
+        "guide",
+        fixture("module_sweep.mp4").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--png-every",
+        "0",
+        "--read-text",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let listed: Value =
+        serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
+    let texts: Vec<&str> = listed
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["text"].as_str().unwrap())
+        .collect();
+    assert_eq!(texts, ["V-101"], "{listed}");
+    // Most frames show it; none shows another text.
+    let frames: Vec<Value> = read_jsonl(&out.join("guidance.jsonl"));
+    let shown: Vec<&str> = frames
+        .iter()
+        .flat_map(|f| f["labels"].as_array().unwrap())
+        .filter_map(|l| l["text"].as_str())
+        .collect();
+    assert!(shown.len() >= 24, "{} of 48 frames", shown.len());
+    assert!(shown.iter().all(|t| *t == "V-101"), "{shown:?}");
+}
+
+#[test]
 fn progress_off_a_terminal_is_plain_lines_and_quiet_is_silent() {
     let dir = tempfile::tempdir().unwrap();
     let clip = fixture("module_sweep.mp4");

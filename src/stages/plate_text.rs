@@ -13,11 +13,12 @@ use opencv::prelude::*;
 use opencv::text::OCRTesseract;
 use std::cell::RefCell;
 
-/// What Tesseract may answer: the tags' letters, digits and space. The
-/// dash is found by its shape instead ([`take_dash`]): Tesseract's LSTM
+/// What Tesseract may answer: the tags' letters (capitals and small:
+/// see [`read_plate`]), digits and space. The dash is found by its shape
+/// instead ([`take_dash`]): Tesseract's LSTM
 /// model read dashed tags right at line confidences of 0-0.7, below any
 /// level that keeps its wrong reads out.
-const WHITELIST: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 ";
+const WHITELIST: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789 ";
 
 /// Tesseract's page segmentation "one line of text".
 const SINGLE_LINE: i32 = 7;
@@ -140,6 +141,12 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
             },
         ))
     })?;
+    // Plates are printed in capitals, but the model often takes a capital
+    // for its small letter (V for v, in a font whose two are alike): held
+    // to capitals by the whitelist, it then reads the line right at a
+    // confidence of 0 (the fixture's V-101), so small letters are allowed
+    // and made capitals here.
+    let text = text.to_ascii_uppercase();
     let mut text = text.split_whitespace().collect::<Vec<_>>().join(" ");
     if dashed {
         // The letters and digits either side of the dash taken out.
