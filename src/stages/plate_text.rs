@@ -157,14 +157,20 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     if confidence < MIN_TEXT_CONFIDENCE || !is_tag(&text) {
         return Ok(None);
     }
-    // The reading must account for the plate's letters: a confident
-    // "V7" on a plate whose ink holds three glyphs ("MV 7", its M in the
-    // plate's shadow) is a letter lost, not a tag.
-    let read_glyphs = text.chars().filter(char::is_ascii_alphanumeric).count();
-    if glyphs(&line)? != read_glyphs {
+    if !accounts_for_glyphs(&text, glyphs(&line)?) {
         return Ok(None);
     }
     Ok(PlateText::new(&text, confidence))
+}
+
+/// Whether a reading accounts for the plate's glyph blobs: a confident
+/// "V7" on a plate whose ink holds three ("MV 7", its M in the plate's
+/// shadow) is a letter lost, not a tag. More letters than blobs is glyphs
+/// the blur merged ("MV" as one blob), which loses none (held-out
+/// 9201-9204: 101 -> 126 of 621 exact, none wrong, against requiring as
+/// many letters as blobs).
+fn accounts_for_glyphs(text: &str, blobs: usize) -> bool {
+    text.chars().filter(char::is_ascii_alphanumeric).count() >= blobs
 }
 
 /// The plate's crop made a level, black-on-white line of text
@@ -505,6 +511,15 @@ mod tests {
             }
         }
         assert!(read_right >= 20, "only {read_right} of 40 read");
+    }
+
+    #[test]
+    fn a_reading_must_account_for_every_glyph_blob_but_merged_glyphs_pass() {
+        assert!(!accounts_for_glyphs("V7", 3), "a letter lost");
+        assert!(!accounts_for_glyphs("HV-0", 4));
+        assert!(accounts_for_glyphs("MV 7", 3));
+        assert!(accounts_for_glyphs("MV 7", 2), "M and V merged");
+        assert!(accounts_for_glyphs("PV-161", 4));
     }
 
     #[test]
