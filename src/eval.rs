@@ -367,16 +367,7 @@ impl TruthFrame {
         let labels = label_boxes(v);
         let label_texts = label_texts(v);
         let faint_labels = boxes("faint_labels");
-        let faint_texts = v
-            .get("faint_labels")
-            .and_then(Value::as_array)
-            .map(|a| {
-                a.iter()
-                    .filter(|l| as_label_box(l).is_some())
-                    .map(label_text)
-                    .collect()
-            })
-            .unwrap_or_default();
+        let faint_texts = texts_at(v, "faint_labels");
         let size = |k: &str| v.get(k).and_then(Value::as_f64);
         Ok(TruthFrame {
             frame,
@@ -408,7 +399,12 @@ fn label_boxes(g: &Value) -> Vec<[f64; 4]> {
 
 /// The texts of [`label_boxes`], in the same order.
 fn label_texts(g: &Value) -> Vec<Option<String>> {
-    g.get("labels")
+    texts_at(g, "labels")
+}
+
+/// The texts of the well-formed label objects in the array at `key`.
+fn texts_at(g: &Value, key: &str) -> Vec<Option<String>> {
+    g.get(key)
         .and_then(Value::as_array)
         .map(|a| {
             a.iter()

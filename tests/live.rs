@@ -60,6 +60,27 @@ fn serve(ts: &Path, url: &str, listen: bool) -> Child {
         .expect("ffmpeg runs")
 }
 
+/// `rovvision guide ARGS [--out OUT]` as a child, its stdout and stderr
+/// piped, and its stdin too when `stdin` (else none).
+fn spawn_guide(args: &[&str], out: Option<&Path>, stdin: bool) -> Child {
+    let mut cmd = Command::new(bin());
+    cmd.arg("guide").args(args);
+    if let Some(out) = out {
+        cmd.arg("--out").arg(out);
+    }
+    cmd.stdin(if stdin { Stdio::piped() } else { Stdio::null() })
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Ends a sender that may still be sending.
+fn stop(mut sender: Child) {
+    let _ = sender.kill();
+    let _ = sender.wait();
+}
+
 /// Waits for `child` at most `limit`; kills it past that and fails.
 fn wait_output(mut child: Child, limit: Duration) -> Output {
     let start = Instant::now();
@@ -145,19 +166,12 @@ fn a_udp_stream_is_read_live_and_ends_cleanly_when_it_stops_sending() {
     let port = free_port();
     let url = format!("udp://127.0.0.1:{port}");
     let out = dir.path().join("out");
-    let child = Command::new(bin())
-        .args(["guide", &url, "--stall-timeout", "1.5", "-q", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_guide(&[&url, "--stall-timeout", "1.5", "-q"], Some(&out), false);
     // UDP has no connection: the receiver is up before the sender starts.
     std::thread::sleep(Duration::from_millis(300));
-    let mut sender = serve(&ts, &format!("{url}?pkt_size=1316"), false);
+    let sender = serve(&ts, &format!("{url}?pkt_size=1316"), false);
     let o = wait_output(child, Duration::from_secs(40));
-    let _ = sender.kill();
-    let _ = sender.wait();
+    stop(sender);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
     assert_eq!(s["ended_by"], "stall");
@@ -183,13 +197,7 @@ fn a_tcp_stream_ends_with_its_sender_and_duration_ends_a_live_run() {
     let mut sender = serve(&ts, &format!("{url}?listen=1"), false);
     std::thread::sleep(Duration::from_millis(500));
     let out = dir.path().join("tcp");
-    let child = Command::new(bin())
-        .args(["guide", &url, "-q", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_guide(&[&url, "-q"], Some(&out), false);
     let o = wait_output(child, Duration::from_secs(40));
     let _ = sender.wait();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -200,19 +208,12 @@ fn a_tcp_stream_ends_with_its_sender_and_duration_ends_a_live_run() {
     // The same stream again, cut by --duration (wall clock on a live source).
     let port = free_port();
     let url = format!("tcp://127.0.0.1:{port}");
-    let mut sender = serve(&ts, &format!("{url}?listen=1"), false);
+    let sender = serve(&ts, &format!("{url}?listen=1"), false);
     std::thread::sleep(Duration::from_millis(500));
     let out = dir.path().join("duration");
-    let child = Command::new(bin())
-        .args(["guide", &url, "-q", "--duration", "1", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_guide(&[&url, "-q", "--duration", "1"], Some(&out), false);
     let o = wait_output(child, Duration::from_secs(40));
-    let _ = sender.kill();
-    let _ = sender.wait();
+    stop(sender);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
     assert_eq!(s["ended_by"], "duration", "{s}");
@@ -224,14 +225,7 @@ fn a_pipe_that_stalls_ends_the_run_after_the_stall_timeout() {
     let dir = tempfile::tempdir().unwrap();
     let ts = transport_stream(dir.path());
     let out = dir.path().join("out");
-    let mut child = Command::new(bin())
-        .args(["guide", "-", "--stall-timeout", "1", "-q", "--out"])
-        .arg(&out)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_guide(&["-", "--stall-timeout", "1", "-q"], Some(&out), true);
     // Half the stream, then silence with the pipe held open.
     let bytes = std::fs::read(&ts).unwrap();
     let mut stdin = child.stdin.take().unwrap();
@@ -252,13 +246,7 @@ fn a_pipe_that_stalls_ends_the_run_after_the_stall_timeout() {
 fn a_reader_that_closes_stdout_early_ends_the_run_quietly() {
     let dir = tempfile::tempdir().unwrap();
     let ts = transport_stream(dir.path());
-    let mut child = Command::new(bin())
-        .args(["guide", "-", "--out", "-", "--no-drop"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_guide(&["-", "--out", "-", "--no-drop"], None, true);
     let bytes = std::fs::read(&ts).unwrap();
     let mut stdin = child.stdin.take().unwrap();
     let feeder = std::thread::spawn(move || {
@@ -282,19 +270,8 @@ fn a_reader_that_closes_stdout_early_ends_the_run_quietly() {
 fn a_live_source_that_never_sends_is_an_input_error_after_the_timeout() {
     let port = free_port();
     let start = Instant::now();
-    let child = Command::new(bin())
-        .args([
-            "guide",
-            &format!("udp://127.0.0.1:{port}"),
-            "--stall-timeout",
-            "1",
-            "--out",
-            "-",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let url = format!("udp://127.0.0.1:{port}");
+    let child = spawn_guide(&[&url, "--stall-timeout", "1", "--out", "-"], None, false);
     let o = wait_output(child, Duration::from_secs(30));
     assert_eq!(
         o.status.code(),
@@ -320,7 +297,7 @@ fn an_rtp_stream_is_read_through_its_sdp_file() {
     let ts = transport_stream(dir.path());
     let sdp = dir.path().join("dive.sdp");
     let port = free_port();
-    let mut sender = Command::new("ffmpeg")
+    let sender = Command::new("ffmpeg")
         .args(["-v", "error", "-re", "-i"])
         .arg(&ts)
         .args(["-c", "copy", "-an", "-f", "rtp", "-sdp_file"])
@@ -336,18 +313,13 @@ fn an_rtp_stream_is_read_through_its_sdp_file() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let out = dir.path().join("out");
-    let child = Command::new(bin())
-        .arg("guide")
-        .arg(&sdp)
-        .args(["--stall-timeout", "1.5", "-q", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_guide(
+        &[sdp.to_str().unwrap(), "--stall-timeout", "1.5", "-q"],
+        Some(&out),
+        false,
+    );
     let o = wait_output(child, Duration::from_secs(40));
-    let _ = sender.kill();
-    let _ = sender.wait();
+    stop(sender);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
     assert_eq!(s["ended_by"], "stall", "{s}");
@@ -361,15 +333,9 @@ fn ctrl_c_ends_a_live_run_cleanly_with_its_lines_written() {
     let port = free_port();
     let url = format!("udp://127.0.0.1:{port}");
     let out = dir.path().join("out");
-    let child = Command::new(bin())
-        .args(["guide", &url, "-q", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_guide(&[&url, "-q"], Some(&out), false);
     std::thread::sleep(Duration::from_millis(300));
-    let mut sender = serve(&ts, &format!("{url}?pkt_size=1316"), false);
+    let sender = serve(&ts, &format!("{url}?pkt_size=1316"), false);
     // Wait for guidance to flow, then Ctrl-C while the stream still runs.
     let lines = out.join("guidance.jsonl");
     let start = Instant::now();
@@ -383,8 +349,7 @@ fn ctrl_c_ends_a_live_run_cleanly_with_its_lines_written() {
     // SAFETY: sending a signal to our own child process.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
     let o = wait_output(child, Duration::from_secs(20));
-    let _ = sender.kill();
-    let _ = sender.wait();
+    stop(sender);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -401,13 +366,7 @@ fn ctrl_c_ends_a_live_run_cleanly_with_its_lines_written() {
 
 #[test]
 fn an_mp4_with_its_index_at_the_end_through_a_pipe_is_an_input_error_that_says_what_to_send() {
-    let mut child = Command::new(bin())
-        .args(["guide", "-", "--out", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_guide(&["-", "--out", "-"], None, true);
     let bytes = std::fs::read(fixture("module_sweep.mp4")).unwrap();
     let mut stdin = child.stdin.take().unwrap();
     let feeder = std::thread::spawn(move || {

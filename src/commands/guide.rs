@@ -636,7 +636,9 @@ struct Outputs {
 }
 
 fn default_out_dir(video: &Path) -> PathBuf {
-    if InputKind::of(video).is_live() && InputKind::of(video) != InputKind::Sdp {
+    let kind = InputKind::of(video);
+    // An .sdp file has a name of its own, as a video file does.
+    if kind.is_live() && kind != InputKind::Sdp {
         let name = video.to_string_lossy();
         let safe: String = match name.as_ref() {
             "-" => "stdin".into(),
