@@ -335,6 +335,10 @@ struct TruthFrame {
     faint_labels: Vec<[f64; 4]>,
     /// Each faint label's text, where the truth gives one.
     faint_texts: Vec<Option<String>>,
+    /// Optional: plates less than half in the frame (the part in it):
+    /// neither to find nor a false label.
+    cut_labels: Vec<[f64; 4]>,
+    cut_texts: Vec<Option<String>>,
     /// The frame's width and height, where the truth gives them: a plate
     /// touching the frame's edge is cut, not whole.
     frame_size: Option<(f64, f64)>,
@@ -368,6 +372,8 @@ impl TruthFrame {
         let label_texts = label_texts(v);
         let faint_labels = boxes("faint_labels");
         let faint_texts = texts_at(v, "faint_labels");
+        let cut_labels = boxes("cut_labels");
+        let cut_texts = texts_at(v, "cut_labels");
         let size = |k: &str| v.get(k).and_then(Value::as_f64);
         Ok(TruthFrame {
             frame,
@@ -378,6 +384,8 @@ impl TruthFrame {
             label_texts,
             faint_labels,
             faint_texts,
+            cut_labels,
+            cut_texts,
             frame_size: size("width").zip(size("height")),
             scenario: v
                 .get("scenario")
@@ -472,6 +480,7 @@ fn score_texts(detections: &[[f64; 4]], read: &[Option<String>], t: &TruthFrame)
     let mut used = vec![false; detections.len()];
     let pairs = matched_pairs(detections, &mut used, &t.labels);
     let faint_pairs = matched_pairs(detections, &mut used, &t.faint_labels);
+    let cut_pairs = matched_pairs(detections, &mut used, &t.cut_labels);
     let mut s = TextScore::default();
     let text_of = |d: usize| read.get(d).cloned().flatten();
     for d in 0..detections.len() {
@@ -483,7 +492,9 @@ fn score_texts(detections: &[[f64; 4]], read: &[Option<String>], t: &TruthFrame)
                 .find(|(pd, _)| *pd == d)
                 .and_then(|(_, t)| texts.get(*t).cloned().flatten())
         };
-        let want = of(&pairs, &t.label_texts).or_else(|| of(&faint_pairs, &t.faint_texts));
+        let want = of(&pairs, &t.label_texts)
+            .or_else(|| of(&faint_pairs, &t.faint_texts))
+            .or_else(|| of(&cut_pairs, &t.cut_texts));
         if want.as_deref() != Some(got.as_str()) {
             s.wrong += 1;
         }
@@ -514,14 +525,18 @@ struct LabelScore {
 /// Detections matched to the visible labels first; a detection left over
 /// that matches a faint label (text too dim to see or under the overlay,
 /// synth's `faint_labels`) is neither a hit nor a false label, and a faint label
-/// missed is not a miss: scoring them either way would score noise.
-fn score_labels(detections: &[[f64; 4]], visible: &[[f64; 4]], faint: &[[f64; 4]]) -> LabelScore {
+/// missed is not a miss: scoring them either way would score noise. The
+/// same holds for a plate mostly out of the frame (`cut_labels`), matched
+/// last.
+fn score_labels(detections: &[[f64; 4]], t: &TruthFrame) -> LabelScore {
+    let (visible, faint) = (&t.labels, &t.faint_labels);
     let mut used = vec![false; detections.len()];
     let tp = match_boxes(detections, &mut used, visible);
     let faint_hits = match_boxes(detections, &mut used, faint);
+    let cut_hits = match_boxes(detections, &mut used, &t.cut_labels);
     LabelScore {
         tp,
-        fp: detections.len() - tp - faint_hits,
+        fp: detections.len() - tp - faint_hits - cut_hits,
         fn_: visible.len() - tp,
         faint: faint.len(),
         faint_hits,
@@ -584,7 +599,7 @@ impl FrameScore {
         };
 
         let detections = g.map(label_boxes).unwrap_or_default();
-        let labels = score_labels(&detections, &t.labels, &t.faint_labels);
+        let labels = score_labels(&detections, t);
         let read = g.map(label_texts).unwrap_or_default();
         let texts = score_texts(&detections, &read, t);
 
@@ -1091,6 +1106,24 @@ mod tests {
         assert!(close(m.label_f1, 2.0 / 3.0));
         // Counted as labels: TP 2, FP 1, FN 1.
         assert!(close(m.label_f1_with_faint, 4.0 / 6.0));
+    }
+
+    #[test]
+    fn a_plate_mostly_out_of_the_frame_is_neither_a_miss_nor_a_false_label() {
+        let mut t = labelled_truth(0, &[[0.0, 100.0, 10.0, 10.0]]);
+        t["cut_labels"] = json!([{"bbox": [500.0, 0.0, 80.0, 12.0], "text": "CV-837"}, [700.0, 0.0, 50.0, 10.0]]);
+        let guidance = [labelled_guidance(
+            0,
+            &[
+                [0.0, 100.0, 10.0, 10.0], // the visible label
+                [502.0, 0.0, 78.0, 12.0], // the cut one: not a false label
+                [300.0, 0.0, 10.0, 10.0], // nothing: a false label
+            ],
+        )];
+        let m = overall(&guidance, &[t]);
+        // The cut plate missed is no miss either.
+        assert_eq!((m.label_tp, m.label_fp, m.label_fn), (1, 1, 0));
+        assert_eq!((m.label_faint, m.label_faint_hits), (0, 0));
     }
 
     #[test]

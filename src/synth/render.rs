@@ -339,6 +339,9 @@ pub struct Truth {
     /// [`HIDDEN_UNDER_OVERLAY`]): scored by `eval` as neither hits nor
     /// misses, and a detection of one is not a false label.
     pub faint_labels: Vec<TruthLabel>,
+    /// Plates in the frame by less than half their box (the part in the
+    /// frame): neither to find nor, when found, a false label.
+    pub cut_labels: Vec<TruthLabel>,
     /// Which side the truth refers to: of the camera-facing sides whose top
     /// edge shows, the one whose edge is closest to the image horizontal (docs/format.md).
     pub side: &'static str,
@@ -365,6 +368,7 @@ impl Truth {
             structure_visible: false,
             labels: Vec::new(),
             faint_labels: Vec::new(),
+            cut_labels: Vec::new(),
             side: "none",
             hfov_deg,
             tilt_deg,
@@ -997,7 +1001,7 @@ fn project(camera: &Camera, fr: &Frame, p: [f64; 3]) -> Option<Point> {
 }
 
 /// The frame's truth: the reference side ([`reference_side`]) and the
-/// label boxes, split into visible and faint ([`label_truth`]).
+/// label boxes, split into visible, faint and cut ([`label_truth`]).
 fn ground_truth(
     camera: &Camera,
     hfov_deg: f64,
@@ -1017,15 +1021,15 @@ fn ground_truth(
         truth.side = side.name;
     }
     for plate in &m.labels {
-        if let Some((bbox, visible)) = label_truth(camera, fr, env, &overlay, plate) {
+        if let Some((bbox, seen)) = label_truth(camera, fr, env, &overlay, plate) {
             let label = TruthLabel {
                 bbox,
                 text: plate.text.clone(),
             };
-            if visible {
-                truth.labels.push(label);
-            } else {
-                truth.faint_labels.push(label);
+            match seen {
+                PlateSeen::Visible => truth.labels.push(label),
+                PlateSeen::Faint => truth.faint_labels.push(label),
+                PlateSeen::Cut => truth.cut_labels.push(label),
             }
         }
     }
@@ -1156,18 +1160,29 @@ fn wrap_pi(x: f64) -> f64 {
     x
 }
 
-/// A label plate's box `[x, y, w, h]` in the frame, and whether it is
-/// visible (its text stands at least [`VISIBLE_TEXT_CONTRAST`] above the
-/// plate and it is not hidden under the overlay). None when a corner does
-/// not project or less than half the box is in the frame: such a label is
-/// neither to find nor a false detection.
+/// How a plate in the frame counts in the truth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PlateSeen {
+    /// To find: its text stands at least [`VISIBLE_TEXT_CONTRAST`] above
+    /// the plate and it is not hidden under the overlay.
+    Visible,
+    /// Its text too dim to see, or under the overlay.
+    Faint,
+    /// Less than half its box is in the frame: neither to find nor a false
+    /// detection.
+    Cut,
+}
+
+/// A label plate's box `[x, y, w, h]` in the frame (clipped to it), and
+/// how it counts. None when a corner does not project or no part of it is
+/// in the frame.
 fn label_truth(
     camera: &Camera,
     fr: &Frame,
     env: &Environment,
     overlay: &[OverlayLine],
     plate: &LabelPlate,
-) -> Option<([i32; 4], bool)> {
+) -> Option<([i32; 4], PlateSeen)> {
     let corners = plate.corners();
     let pts: Option<Vec<Point>> = corners
         .iter()
@@ -1177,9 +1192,6 @@ fn label_truth(
     let full = (x1 - x0) * (y1 - y0);
     let (cx0, cy0, cx1, cy1) = clipped?;
     let mostly_inside = (cx1 - cx0) * (cy1 - cy0) >= 0.5 * full;
-    if !mostly_inside {
-        return None;
-    }
     let bbox = [
         cx0.round() as i32,
         cy0.round() as i32,
@@ -1190,7 +1202,14 @@ fn label_truth(
     let box_rect = core::Rect::new(bbox[0], bbox[1], bbox[2], bbox[3]);
     let covered: i32 = overlay.iter().map(|l| (l.rect & box_rect).area()).sum();
     let hidden = covered as f64 >= HIDDEN_UNDER_OVERLAY * box_rect.area() as f64;
-    Some((bbox, contrast >= VISIBLE_TEXT_CONTRAST && !hidden))
+    let seen = if !mostly_inside {
+        PlateSeen::Cut
+    } else if contrast >= VISIBLE_TEXT_CONTRAST && !hidden {
+        PlateSeen::Visible
+    } else {
+        PlateSeen::Faint
+    };
+    (bbox[2] > 0 && bbox[3] > 0).then_some((bbox, seen))
 }
 
 #[cfg(test)]
