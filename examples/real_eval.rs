@@ -118,6 +118,8 @@ fn transdec(dir: &Path, verbose: bool) -> Result<()> {
         ..Default::default()
     });
     let (mut posts, mut hits, mut frames, mut answered) = ([0; 2], [0; 2], [0; 2], [0; 2]);
+    // The pool holds no text plates: a frame with a label box has a false one.
+    let mut labelled = [0; 2];
     let mut seconds = 0.0;
     let mut stages = [0.0; 7];
     for entry in &ann {
@@ -134,6 +136,12 @@ fn transdec(dir: &Path, verbose: bool) -> Result<()> {
         };
         add(&mut stages, &a.timings);
         answered[half] += 1;
+        if !a.labels.is_empty() {
+            labelled[half] += 1;
+            if verbose {
+                eprintln!("transdec {name} false labels {:?}", a.labels.iter().map(|l| l.bbox()).collect::<Vec<_>>());
+            }
+        }
         for obj in entry["objects"].as_array().context("objects")? {
             if obj["name"] != "qual_gate" {
                 continue;
@@ -169,14 +177,15 @@ fn transdec(dir: &Path, verbose: bool) -> Result<()> {
     }
     for k in 0..2 {
         println!(
-            "transdec half {} ({}): posts hit {}/{} ({:.1}%), frames answered {}/{}",
+            "transdec half {} ({}): posts hit {}/{} ({:.1}%), frames answered {}/{}, with a (false) label box {}",
             "AB".as_bytes()[k] as char,
             ["tune", "held out"][k],
             hits[k],
             posts[k],
             100.0 * hits[k] as f64 / posts[k].max(1) as f64,
             answered[k],
-            frames[k]
+            frames[k],
+            labelled[k]
         );
     }
     let (h, p) = (hits[0] + hits[1], posts[0] + posts[1]);

@@ -516,6 +516,15 @@ fn text_boxes(
         if cfg.on(Departure::Letters) && letters_in(&ink.ink, r)? < MIN_LETTERS {
             continue;
         }
+        // Without a plate, the ink must read as a line of text: letters of
+        // one height on one line, most of the ink's blobs among them. The
+        // dark holes a bright bar crosses, cut into pieces above and below
+        // it, are not.
+        if cfg.on(Departure::PlateOutline)
+            && !outline::text_row(&Mat::roi(&ink.ink, r)?.try_clone()?, MIN_LETTERS, false, false)?
+        {
+            continue;
+        }
         // Departure `loose-text-contrast`: without a plate to vouch for
         // it, text must stand well above the ink level; grain's blobs
         // only just pass it.
@@ -1048,11 +1057,36 @@ impl WindowTest {
         } else {
             rule.min_letters
         };
-        if letters_in(ink, plate)? < letters {
-            return Ok(None);
-        }
         let mut component = Mat::default();
         core::compare(labels, &Scalar::all(i as f64), &mut component, core::CMP_EQ)?;
+        // The letters are the plate's own: inside its outline, where the
+        // closing filled them. Counted in its box alone, the dark things
+        // a bright bar crosses (valve holes, shadows) beside it were text.
+        // Filled: letters the closing did not fill are holes in it.
+        let mut outer: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours_def(
+            &component,
+            &mut outer,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_SIMPLE,
+        )?;
+        let mut filled = Mat::zeros(component.rows(), component.cols(), core::CV_8UC1)?.to_mat()?;
+        imgproc::draw_contours(
+            &mut filled,
+            &outer,
+            -1,
+            Scalar::all(255.0),
+            imgproc::FILLED,
+            imgproc::LINE_8,
+            &core::no_array(),
+            i32::MAX,
+            Point::default(),
+        )?;
+        let mut own = Mat::default();
+        core::bitwise_and_def(&Mat::roi(ink, window)?, &filled, &mut own)?;
+        if letters_in(&own, r)? < letters {
+            return Ok(None);
+        }
         let shape = plate_shape(&component)?;
         if !shape.is_plate(self.min_aspect) || shape.fill < rule.min_fill {
             return Ok(None);
@@ -1573,6 +1607,23 @@ mod tests {
         let mut sum = Mat::default();
         core::add_def(&wide, &noise, &mut sum).unwrap();
         sum.convert_to(&mut img, core::CV_8UC3, 1.0, 0.0).unwrap();
+        boxed_whole(&run(&img), truth);
+    }
+
+    #[test]
+    fn plate_with_two_letters_and_a_dash_is_boxed_whole() {
+        // `P-2`: two letters and a dash, small on a dim white plate with a
+        // wide margin (tuning seed 132's random walk).
+        let (img, truth) = warped_plate(
+            Scalar::new(45.0, 60.0, 40.0, 0.0),
+            Scalar::new(120.0, 128.0, 110.0, 0.0),
+            Scalar::all(30.0),
+            (320, 180),
+            (200, 56),
+            "P-2",
+            0.9,
+            turn(4.0, (320.0, 180.0)),
+        );
         boxed_whole(&run(&img), truth);
     }
 

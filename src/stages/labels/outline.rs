@@ -106,6 +106,24 @@ const INK_BELOW_SURFACE: f64 = 0.75;
 /// plate's text mostly has three or more.
 const MIN_STROKES: usize = 3;
 
+/// A whole plate may carry just two letters (`P-2`, `V 7`) when they are
+/// all its ink shows besides a dash, and stand as one centred word:
+/// texture's pairs of dark blobs lie anywhere on a lit patch, a plate's
+/// text is set in its middle.
+const PAIR_LETTERS: usize = 2;
+/// The pair's middle lies within this share of the plate's length of the
+/// plate's centre, and its centre line within this share of the plate's
+/// width of the plate's middle.
+const PAIR_CENTRED: (f64, f64) = (0.12, 0.15);
+/// The gap between the two letters, in letter heights, at most (one word).
+const PAIR_GAP: f64 = 2.5;
+/// Steepest line of letters (rise over run) in a word's box found
+/// without a plate: a plate turned by up to 30 degrees in the image.
+const LOOSE_TILT: f64 = 0.58;
+
+/// Blobs a two-letter plate shows at most: the letters and a dash.
+const PAIR_MAX_BLOBS: usize = 3;
+
 /// A letter is at least this share of the plate's width tall (a plate
 /// with a 40% margin carries letters of a quarter of its width; specks of
 /// noise and dust are smaller).
@@ -420,7 +438,7 @@ fn read_patch(
     if inked < INK_SHARE.0 || inked > INK_SHARE.1 {
         return Ok(None);
     }
-    let row = text_row(&dark_valid, if cut { MIN_CUT_LETTERS } else { MIN_STROKES })?;
+    let row = text_row(&dark_valid, if cut { MIN_CUT_LETTERS } else { MIN_STROKES }, !cut, true)?;
     Ok(row.then_some(inked))
 }
 
@@ -430,8 +448,12 @@ fn read_patch(
 /// and baseline), spanning a good part of the plate, and most of the
 /// ink's blobs among them (texture's dark blobs come in every size and
 /// place). Either way along the plate: a squat plate may carry its text
-/// across.
-fn text_row(dark: &Mat, min_letters: usize) -> Result<bool> {
+/// across. With `pair`, two letters do where they are a centred word
+/// ([`PAIR_LETTERS`]). With `centred`, the line is level and runs along
+/// the middle (a rectified plate's text); without, it may be tilted up to
+/// [`LOOSE_TILT`] and lie anywhere (a word's box found without a plate,
+/// axis-aligned, may hold a turned line and other ink beside it).
+pub(super) fn text_row(dark: &Mat, min_letters: usize, pair: bool, centred: bool) -> Result<bool> {
     let parts = components(dark, 8, None)?;
     let (w, h) = (dark.cols() as f64, dark.rows() as f64);
     let strokes: Vec<(f64, f64, f64, f64)> = parts
@@ -455,21 +477,41 @@ fn text_row(dark: &Mat, min_letters: usize) -> Result<bool> {
             .iter()
             .filter(|s| s.3 >= LETTER_HEIGHT * h && s.3 <= 0.97 * h && s.2 <= 0.6 * w)
             .collect();
-        if letters.len() < min_letters {
+        let least = if pair { PAIR_LETTERS } else { min_letters };
+        if letters.len() < least {
             return false;
         }
         letters.sort_by(|a, b| a.3.total_cmp(&b.3));
-        let (height, centre) = {
-            let m = letters[letters.len() / 2];
-            (m.3, m.1)
+        let height = letters[letters.len() / 2].3;
+        // The line: through the median letter, level on a rectified plate;
+        // for a word found without a plate, the tilted line through two of
+        // its letters that holds the most of them.
+        let level = letters[letters.len() / 2].1;
+        let mut best: (Vec<&&(f64, f64, f64, f64)>, f64) = (Vec::new(), level);
+        let mut try_line = |y0: f64, x0: f64, slope: f64| {
+            let on: Vec<_> = letters
+                .iter()
+                .filter(|s| {
+                    (s.3 - height).abs() <= LETTER_HEIGHT_SPREAD * height
+                        && (s.1 - (y0 + slope * (s.0 - x0))).abs() <= LETTER_LINE_SPREAD * height
+                })
+                .collect();
+            if on.len() > best.0.len() {
+                best = (on, y0 + slope * (0.5 * w - x0));
+            }
         };
-        let line: Vec<_> = letters
-            .iter()
-            .filter(|s| {
-                (s.3 - height).abs() <= LETTER_HEIGHT_SPREAD * height
-                    && (s.1 - centre).abs() <= LETTER_LINE_SPREAD * height
-            })
-            .collect();
+        try_line(level, 0.0, 0.0);
+        if !centred {
+            for (i, a) in letters.iter().enumerate() {
+                for b in &letters[i + 1..] {
+                    let dx = b.0 - a.0;
+                    if dx.abs() >= 0.5 * height && ((b.1 - a.1) / dx).abs() <= LOOSE_TILT {
+                        try_line(a.1, a.0, (b.1 - a.1) / dx);
+                    }
+                }
+            }
+        }
+        let (line, centre) = best;
         // Blobs that count against it: those of a fifth of a letter's
         // height or more (specks of noise and dust are left out; a dash
         // is on the line, between letters).
@@ -485,14 +527,82 @@ fn text_row(dark: &Mat, min_letters: usize) -> Result<bool> {
             .iter()
             .map(|s| s.0 + 0.5 * s.2)
             .fold(f64::MIN, f64::max);
-        line.len() >= min_letters
+        let row = line.len() >= min_letters
             && line.len() as f64 >= LETTER_SHARE * blobs as f64
             && x1 - x0 >= 0.2 * w
-            && (centre - 0.5 * h).abs() <= 0.25 * h
+            && (!centred || (centre - 0.5 * h).abs() <= 0.25 * h);
+        row || (pair && line.len() == PAIR_LETTERS && pair_word(&line, blobs, height, centre, (x0, x1), (w, h)))
     };
     if along(&strokes, w, h) {
         return Ok(true);
     }
     let across: Vec<_> = strokes.iter().map(|s| (s.1, s.0, s.3, s.2)).collect();
     Ok(along(&across, h, w))
+}
+
+/// Whether two letters of one line (`line`, centre x, centre y, width,
+/// height) are a plate's whole text: no other ink than a dash, close as
+/// one word, and set in the plate's middle.
+fn pair_word(
+    line: &[&&(f64, f64, f64, f64)],
+    blobs: usize,
+    height: f64,
+    centre: f64,
+    (x0, x1): (f64, f64),
+    (w, h): (f64, f64),
+) -> bool {
+    let (a, b) = if line[0].0 <= line[1].0 {
+        (line[0], line[1])
+    } else {
+        (line[1], line[0])
+    };
+    let gap = (b.0 - 0.5 * b.2) - (a.0 + 0.5 * a.2);
+    blobs <= PAIR_MAX_BLOBS
+        && gap <= PAIR_GAP * height
+        && x1 - x0 >= 0.2 * w
+        && (0.5 * (x0 + x1) - 0.5 * w).abs() <= PAIR_CENTRED.0 * w
+        && (centre - 0.5 * h).abs() <= PAIR_CENTRED.1 * h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A binary ink mask `w` x `h` with filled boxes `(x, y, w, h)`.
+    fn ink(w: i32, h: i32, blobs: &[(i32, i32, i32, i32)]) -> Mat {
+        let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for &(x, y, bw, bh) in blobs {
+            imgproc::rectangle(&mut m, Rect::new(x, y, bw, bh), Scalar::all(255.0), -1, imgproc::LINE_8, 0)
+                .unwrap();
+        }
+        m
+    }
+
+    #[test]
+    fn a_tilted_row_of_letters_is_text_without_a_plate_only() {
+        // Five letters stepping down 6 px each (a line turned about 17 deg).
+        let letters: Vec<_> = (0..5).map(|i| (10 + 22 * i, 10 + 6 * i, 12, 20)).collect();
+        let m = ink(130, 60, &letters);
+        assert!(text_row(&m, 4, false, false).unwrap());
+        // On a rectified plate the line must be level.
+        assert!(!text_row(&m, 4, false, true).unwrap());
+    }
+
+    #[test]
+    fn dark_pieces_above_and_below_a_bar_are_no_text() {
+        // Two holes a bright bar crosses: each leaves a piece above the bar
+        // and one below it, of one height, but on no one line.
+        let m = ink(200, 80, &[(20, 5, 30, 25), (20, 50, 30, 25), (120, 5, 30, 25), (120, 50, 30, 25)]);
+        assert!(!text_row(&m, 3, false, false).unwrap());
+    }
+
+    #[test]
+    fn two_centred_letters_and_a_dash_are_a_plate_text_off_centre_they_are_not() {
+        // `P-2` on a plate 120 x 40.
+        let centred = ink(120, 40, &[(40, 10, 12, 20), (56, 19, 8, 3), (68, 10, 12, 20)]);
+        assert!(text_row(&centred, 3, true, true).unwrap());
+        assert!(!text_row(&centred, 3, false, true).unwrap());
+        let aside = ink(120, 40, &[(4, 10, 12, 20), (20, 19, 8, 3), (32, 10, 12, 20)]);
+        assert!(!text_row(&aside, 3, true, true).unwrap());
+    }
 }
