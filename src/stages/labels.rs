@@ -1082,9 +1082,14 @@ impl WindowTest {
             i32::MAX,
             Point::default(),
         )?;
-        let mut own = Mat::default();
-        core::bitwise_and_def(&Mat::roi(ink, window)?, &filled, &mut own)?;
-        if letters_in(&own, r)? < letters {
+        // Cut by the frame, the plate's outline there is the closing's
+        // border, which its letters reach: its box vouches for them.
+        let counted = if frame_sides > 0 {
+            letters_in(ink, plate)?
+        } else {
+            letters_within(&Mat::roi(ink, window)?.try_clone()?, &filled, r)?
+        };
+        if counted < letters {
             return Ok(None);
         }
         let shape = plate_shape(&component)?;
@@ -1280,6 +1285,23 @@ fn letters_in(ink: &Mat, r: Rect) -> Result<usize> {
     let roi = Mat::roi(ink, r)?.try_clone()?;
     let strokes = components(&roi, 8, None)?;
     Ok(strokes.list.iter().skip(1).filter(|c| c.area >= 4).count())
+}
+
+/// The separate strokes of `ink` in the box `r` whose centre lies in
+/// `region` (255): a dim letter's ink may reach past its plate's outline,
+/// its centre does not.
+fn letters_within(ink: &Mat, region: &Mat, r: Rect) -> Result<usize> {
+    let roi = Mat::roi(ink, r)?.try_clone()?;
+    let strokes = components(&roi, 8, None)?;
+    let mut n = 0;
+    for c in strokes.list.iter().skip(1).filter(|c| c.area >= 4) {
+        let b = c.rect();
+        let (x, y) = (r.x + b.x + b.width / 2, r.y + b.y + b.height / 2);
+        if *region.at_2d::<u8>(y, x)? > 0 {
+            n += 1;
+        }
+    }
+    Ok(n)
 }
 
 /// Unions boxes that overlap by more than half of the smaller one: the
