@@ -112,6 +112,12 @@ HELDOUT = [  # (set name, start file, current file)
     ("9202", "heldout-9202-start.json", "heldout-9202.json"),
     ("9203-cam", "heldout-9203-cam-start.json", "heldout-9203-cam.json"),
     ("9204-hd", "heldout-9204-hd-start.json", "heldout-9204-hd.json"),
+    # The second draw: rendered after the label rules of 2026-12-18's
+    # second stop were fixed; "start" is that stop's first build.
+    ("9301", "heldout3-9301-start.json", "heldout3-9301.json"),
+    ("9302", "heldout3-9302-start.json", "heldout3-9302.json"),
+    ("9303-cam", "heldout3-9303-cam-start.json", "heldout3-9303-cam.json"),
+    ("9304-hd", "heldout3-9304-hd-start.json", "heldout3-9304-hd.json"),
 ]
 HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
                 "reference when blind"]
