@@ -139,7 +139,10 @@ fn transdec(dir: &Path, verbose: bool) -> Result<()> {
         if !a.labels.is_empty() {
             labelled[half] += 1;
             if verbose {
-                eprintln!("transdec {name} false labels {:?}", a.labels.iter().map(|l| l.bbox()).collect::<Vec<_>>());
+                eprintln!(
+                    "transdec {name} false labels {:?}",
+                    a.labels.iter().map(|l| l.bbox()).collect::<Vec<_>>()
+                );
             }
         }
         for obj in entry["objects"].as_array().context("objects")? {

@@ -1111,7 +1111,8 @@ mod tests {
     #[test]
     fn a_plate_mostly_out_of_the_frame_is_neither_a_miss_nor_a_false_label() {
         let mut t = labelled_truth(0, &[[0.0, 100.0, 10.0, 10.0]]);
-        t["cut_labels"] = json!([{"bbox": [500.0, 0.0, 80.0, 12.0], "text": "CV-837"}, [700.0, 0.0, 50.0, 10.0]]);
+        t["cut_labels"] =
+            json!([{"bbox": [500.0, 0.0, 80.0, 12.0], "text": "CV-837"}, [700.0, 0.0, 50.0, 10.0]]);
         let guidance = [labelled_guidance(
             0,
             &[

@@ -521,7 +521,12 @@ fn text_boxes(
         // dark holes a bright bar crosses, cut into pieces above and below
         // it, are not.
         if cfg.on(Departure::PlateOutline)
-            && !outline::text_row(&Mat::roi(&ink.ink, r)?.try_clone()?, MIN_LETTERS, false, false)?
+            && !outline::text_row(
+                &Mat::roi(&ink.ink, r)?.try_clone()?,
+                MIN_LETTERS,
+                false,
+                false,
+            )?
         {
             continue;
         }

@@ -793,7 +793,9 @@ mod tests {
                 assert!(!ta.structure_visible, "{ta:?}");
                 assert_eq!(ta.side, "none");
                 assert_eq!((ta.psi_deg, ta.lateral_m), (0.0, 0.0));
-                assert!(ta.labels.is_empty() && ta.faint_labels.is_empty() && ta.cut_labels.is_empty());
+                assert!(
+                    ta.labels.is_empty() && ta.faint_labels.is_empty() && ta.cut_labels.is_empty()
+                );
                 assert_eq!((ia.cols(), ia.rows()), (160, 90));
                 assert_eq!(bytes(&ia), bytes(&ib), "seed {seed} frame {i}");
                 assert_eq!(

@@ -438,7 +438,12 @@ fn read_patch(
     if inked < INK_SHARE.0 || inked > INK_SHARE.1 {
         return Ok(None);
     }
-    let row = text_row(&dark_valid, if cut { MIN_CUT_LETTERS } else { MIN_STROKES }, !cut, true)?;
+    let row = text_row(
+        &dark_valid,
+        if cut { MIN_CUT_LETTERS } else { MIN_STROKES },
+        !cut,
+        true,
+    )?;
     Ok(row.then_some(inked))
 }
 
@@ -531,7 +536,9 @@ pub(super) fn text_row(dark: &Mat, min_letters: usize, pair: bool, centred: bool
             && line.len() as f64 >= LETTER_SHARE * blobs as f64
             && x1 - x0 >= 0.2 * w
             && (!centred || (centre - 0.5 * h).abs() <= 0.25 * h);
-        row || (pair && line.len() == PAIR_LETTERS && pair_word(&line, blobs, height, centre, (x0, x1), (w, h)))
+        row || (pair
+            && line.len() == PAIR_LETTERS
+            && pair_word(&line, blobs, height, centre, (x0, x1), (w, h)))
     };
     if along(&strokes, w, h) {
         return Ok(true);
@@ -572,8 +579,15 @@ mod tests {
     fn ink(w: i32, h: i32, blobs: &[(i32, i32, i32, i32)]) -> Mat {
         let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
         for &(x, y, bw, bh) in blobs {
-            imgproc::rectangle(&mut m, Rect::new(x, y, bw, bh), Scalar::all(255.0), -1, imgproc::LINE_8, 0)
-                .unwrap();
+            imgproc::rectangle(
+                &mut m,
+                Rect::new(x, y, bw, bh),
+                Scalar::all(255.0),
+                -1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
         }
         m
     }
@@ -592,17 +606,34 @@ mod tests {
     fn dark_pieces_above_and_below_a_bar_are_no_text() {
         // Two holes a bright bar crosses: each leaves a piece above the bar
         // and one below it, of one height, but on no one line.
-        let m = ink(200, 80, &[(20, 5, 30, 25), (20, 50, 30, 25), (120, 5, 30, 25), (120, 50, 30, 25)]);
+        let m = ink(
+            200,
+            80,
+            &[
+                (20, 5, 30, 25),
+                (20, 50, 30, 25),
+                (120, 5, 30, 25),
+                (120, 50, 30, 25),
+            ],
+        );
         assert!(!text_row(&m, 3, false, false).unwrap());
     }
 
     #[test]
     fn two_centred_letters_and_a_dash_are_a_plate_text_off_centre_they_are_not() {
         // `P-2` on a plate 120 x 40.
-        let centred = ink(120, 40, &[(40, 10, 12, 20), (56, 19, 8, 3), (68, 10, 12, 20)]);
+        let centred = ink(
+            120,
+            40,
+            &[(40, 10, 12, 20), (56, 19, 8, 3), (68, 10, 12, 20)],
+        );
         assert!(text_row(&centred, 3, true, true).unwrap());
         assert!(!text_row(&centred, 3, false, true).unwrap());
-        let aside = ink(120, 40, &[(4, 10, 12, 20), (20, 19, 8, 3), (32, 10, 12, 20)]);
+        let aside = ink(
+            120,
+            40,
+            &[(4, 10, 12, 20), (20, 19, 8, 3), (32, 10, 12, 20)],
+        );
         assert!(!text_row(&aside, 3, true, true).unwrap());
     }
 }
