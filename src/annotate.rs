@@ -562,6 +562,7 @@ mod tests {
             h: 40,
             ink: 0.1,
             text: None,
+            quad: None,
         };
         let above = Rect::new(200, 110, 200, 38);
         let lit = |m: &Mat| {

@@ -166,6 +166,7 @@ mod tests {
             h: 20,
             ink: 0.1,
             text: PlateText::new(text, confidence),
+            quad: None,
         }
     }
 

@@ -744,6 +744,7 @@ mod tests {
                 h: label.height,
                 ink: 0.0,
                 text: None,
+                quad: None,
             };
             within_box(s, &b, 4.0)
         };

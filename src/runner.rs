@@ -338,6 +338,8 @@ fn carry(key: &[(LabelBox, PlatePatch)], frame: &Mat) -> Option<Vec<LabelBox>> {
                 h: r.height,
                 ink: b.ink,
                 text: b.text,
+                // Carried boxes are not read (only key frames are).
+                quad: None,
             })
         })
         .collect()
@@ -485,6 +487,7 @@ mod tests {
             h: 36,
             ink: 0.2,
             text: None,
+            quad: None,
         }
     }
 

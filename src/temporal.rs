@@ -394,6 +394,7 @@ mod tests {
             h: 30,
             ink: 0.1,
             text: text.and_then(|t| crate::stages::labels::PlateText::new(t, 0.9)),
+            quad: None,
         }];
         a.labels_carried = carried;
         a

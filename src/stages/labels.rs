@@ -34,6 +34,10 @@ pub struct LabelBox {
     /// The plate's text where it was read surely (`stages::plate_text`).
     #[serde(skip)]
     pub text: Option<PlateText>,
+    /// The plate's own quadrilateral (corners round it, px), where it was
+    /// found by its outline: the reader rectifies the plate by it.
+    #[serde(skip)]
+    pub quad: Option<[[f32; 2]; 4]>,
 }
 
 /// Longest text a plate may carry (issue 19's plates: 2-6 characters).
@@ -78,6 +82,7 @@ impl LabelBox {
             h: r.height,
             ink,
             text: None,
+            quad: None,
         }
     }
 
@@ -98,6 +103,9 @@ impl LabelBox {
             h: (y1 - y0).max(1),
             ink: self.ink,
             text: self.text,
+            quad: self
+                .quad
+                .map(|q| q.map(|[x, y]| [(x as f64 * k.kx) as f32, (y as f64 * k.ky) as f32])),
         }
     }
 }
@@ -556,6 +564,7 @@ fn text_boxes(
             h: y1 - y0,
             ink: ink_fraction,
             text: None,
+            quad: None,
         });
     }
     Ok(out)

@@ -98,49 +98,26 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     if r.x <= 0 || r.y <= 0 || r.x + r.width >= frame.cols() || r.y + r.height >= frame.rows() {
         return Ok(None);
     }
-    let Some(mut line) = levelled_text(&Mat::roi(frame, r)?.try_clone()?)? else {
+    let line = match plate.quad {
+        Some(quad) => rectified_text(frame, quad)?,
+        _ => levelled_text(&Mat::roi(frame, r)?.try_clone()?)?,
+    };
+    let Some(mut line) = line else {
         return Ok(None);
     };
     let dashed = take_dash(&mut line)?;
-    let (text, confidence) = READER.with(|cell| -> Result<(String, f64)> {
-        let mut cell = cell.borrow_mut();
-        if cell.is_none() {
-            if let Some(why) = unavailable() {
-                return Err(anyhow!(why));
-            }
-            let dir = model_path();
-            let dir = dir.parent().map(|d| d.to_path_buf());
-            *cell = Some(OCRTesseract::create(
-                dir,
-                Some("eng"),
-                Some(WHITELIST),
-                LSTM_ONLY,
-                SINGLE_LINE,
-            )?);
-        }
-        let ocr = cell.as_mut().expect("created above");
-        let mut text = String::new();
-        let mut confidences: Vector<f32> = Vector::new();
-        ocr.run_multiple(
-            &mut line,
-            &mut text,
-            None,
-            None,
-            Some(&mut confidences),
-            TEXT_LINE,
-        )?;
-        let least = confidences
-            .iter()
-            .fold(f64::INFINITY, |m, c| m.min(c as f64));
-        Ok((
-            text,
-            if least.is_finite() {
-                least / 100.0
-            } else {
-                0.0
-            },
-        ))
-    })?;
+    let (text, confidence) = tesseract(&mut line)?;
+    // A second opinion, on strokes a pixel thinner, must read the same
+    // letters and digits: a bold letter misread on one stroke width
+    // (`BV395` as `RV395` at 0.86, while right readings scored from 0.84)
+    // is seldom misread the same way on another.
+    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(3, 3))?;
+    let mut thinner = Mat::default();
+    imgproc::dilate_def(&line, &mut thinner, &kernel)?;
+    let (again, _) = tesseract(&mut thinner)?;
+    if bare(&again) != bare(&text) {
+        return Ok(None);
+    }
     // Plates are printed in capitals, but the model often takes a capital
     // for its small letter (V for v, in a font whose two are alike): held
     // to capitals by the whitelist, it then reads the line right at a
@@ -163,6 +140,58 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     Ok(PlateText::new(&text, confidence))
 }
 
+/// One line read by Tesseract: its text and the least of its
+/// confidences (0 to 1).
+fn tesseract(line: &mut Mat) -> Result<(String, f64)> {
+    READER.with(|cell| -> Result<(String, f64)> {
+        let mut cell = cell.borrow_mut();
+        if cell.is_none() {
+            if let Some(why) = unavailable() {
+                return Err(anyhow!(why));
+            }
+            let dir = model_path();
+            let dir = dir.parent().map(|d| d.to_path_buf());
+            *cell = Some(OCRTesseract::create(
+                dir,
+                Some("eng"),
+                Some(WHITELIST),
+                LSTM_ONLY,
+                SINGLE_LINE,
+            )?);
+        }
+        let ocr = cell.as_mut().expect("created above");
+        let mut text = String::new();
+        let mut confidences: Vector<f32> = Vector::new();
+        ocr.run_multiple(
+            line,
+            &mut text,
+            None,
+            None,
+            Some(&mut confidences),
+            TEXT_LINE,
+        )?;
+        let least = confidences
+            .iter()
+            .fold(f64::INFINITY, |m, c| m.min(c as f64));
+        Ok((
+            text,
+            if least.is_finite() {
+                least / 100.0
+            } else {
+                0.0
+            },
+        ))
+    })
+}
+
+/// A reading's letters and digits, as capitals.
+fn bare(text: &str) -> String {
+    text.chars()
+        .filter(char::is_ascii_alphanumeric)
+        .map(|c| c.to_ascii_uppercase())
+        .collect()
+}
+
 /// Whether a reading accounts for the plate's glyph blobs: a confident
 /// "V7" on a plate whose ink holds three ("MV 7", its M in the plate's
 /// shadow) is a letter lost, not a tag. More letters than blobs is glyphs
@@ -171,6 +200,74 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
 /// many letters as blobs).
 fn accounts_for_glyphs(text: &str, blobs: usize) -> bool {
     text.chars().filter(char::is_ascii_alphanumeric).count() >= blobs
+}
+
+/// The plate inside its own quadrilateral `quad` (frame px, corners round
+/// it) warped to a rectangle [`PLATE_HEIGHT_PX`] tall, long side level:
+/// turn, shear and perspective undone by the plate's outline. Then split
+/// as [`levelled_text`] splits its plate.
+fn rectified_text(frame: &Mat, quad: [[f32; 2]; 4]) -> Result<Option<Mat>> {
+    let q: Vec<core::Point2f> = quad
+        .iter()
+        .map(|[x, y]| core::Point2f::new(*x, *y))
+        .collect();
+    let d = |a: core::Point2f, b: core::Point2f| ((a.x - b.x) as f64).hypot((a.y - b.y) as f64);
+    let (s01, s12) = (
+        0.5 * (d(q[0], q[1]) + d(q[2], q[3])),
+        0.5 * (d(q[1], q[2]) + d(q[3], q[0])),
+    );
+    // Corners 0-1 along the plate's length, the text's top first (the
+    // side higher in the frame), left to right.
+    let mut q = if s01 >= s12 {
+        q
+    } else {
+        vec![q[1], q[2], q[3], q[0]]
+    };
+    if q[0].y + q[1].y > q[2].y + q[3].y {
+        q = vec![q[2], q[3], q[0], q[1]];
+    }
+    if q[0].x > q[1].x {
+        q = vec![q[1], q[0], q[3], q[2]];
+    }
+    let (long, short) = (s01.max(s12), s01.min(s12));
+    if short < MIN_PLATE_PX as f64 {
+        return Ok(None);
+    }
+    let scale = PLATE_HEIGHT_PX / short;
+    let out = Size::new((long * scale).round() as i32, PLATE_HEIGHT_PX as i32);
+    let (w, h) = (out.width as f32, out.height as f32);
+    let src = Vector::<core::Point2f>::from_iter(q);
+    let dst = Vector::<core::Point2f>::from_iter([
+        core::Point2f::new(0.0, 0.0),
+        core::Point2f::new(w, 0.0),
+        core::Point2f::new(w, h),
+        core::Point2f::new(0.0, h),
+    ]);
+    let m = imgproc::get_perspective_transform(&src, &dst, core::DECOMP_LU)?;
+    let mut grey = Mat::default();
+    imgproc::cvt_color_def(frame, &mut grey, imgproc::COLOR_BGR2GRAY)?;
+    let mut level = Mat::default();
+    imgproc::warp_perspective(
+        &grey,
+        &mut level,
+        &m,
+        out,
+        imgproc::INTER_LINEAR,
+        core::BORDER_CONSTANT,
+        Scalar::all(0.0),
+    )?;
+    let mut inside =
+        Mat::new_rows_cols_with_default(out.height, out.width, core::CV_8UC1, Scalar::all(255.0))?;
+    let rim = ((0.1 * PLATE_HEIGHT_PX) as i32).max(1);
+    imgproc::rectangle(
+        &mut inside,
+        Rect::new(0, 0, out.width, out.height),
+        Scalar::all(0.0),
+        2 * rim,
+        imgproc::LINE_8,
+        0,
+    )?;
+    split_plate(&level, &inside)
 }
 
 /// The plate's crop made a level, black-on-white line of text
@@ -259,7 +356,14 @@ fn levelled_text(crop: &Mat) -> Result<Option<Mat>> {
     )?;
     let mut inside = Mat::default();
     imgproc::erode_def(&warp(&mask, imgproc::INTER_NEAREST)?, &mut inside, &kernel)?;
-    let Some(level_cut) = otsu_inside(&level, &inside)? else {
+    split_plate(&level, &inside)
+}
+
+/// The levelled plate `level` split by Otsu over `inside` (its pixels
+/// clear of its rim): ink black, the rest and everything outside white,
+/// with a white margin.
+fn split_plate(level: &Mat, inside: &Mat) -> Result<Option<Mat>> {
+    let Some(level_cut) = otsu_inside(level, inside)? else {
         return Ok(None);
     };
     let mut ink = Mat::default();
@@ -460,8 +564,56 @@ mod tests {
             h: bh + 4,
             ink: 0.1,
             text: None,
+            quad: None,
         };
         (turned, b)
+    }
+
+    #[test]
+    fn a_plate_seen_sheared_is_read_by_its_own_corners() {
+        // A plate turned on the top plate and seen obliquely: its letters
+        // sheared, which levelling by rotation does not undo (read so,
+        // `PV161` came out as `PvIGt`). Its quadrilateral undoes it.
+        let tags = ["PV161", "HV368", "BV10", "LV425"];
+        let mut exact = 0;
+        for tag in tags {
+            let (level, b) = plate_frame(tag, 0.0, 24.0);
+            let cy = b.y as f64 + b.h as f64 / 2.0;
+            let k = 0.35;
+            let m = Mat::from_slice_2d(&[&[1.0, k, -k * cy], &[0.0, 1.0, 0.0]]).unwrap();
+            let mut frame = Mat::default();
+            imgproc::warp_affine(
+                &level,
+                &mut frame,
+                &m,
+                level.size().unwrap(),
+                imgproc::INTER_LINEAR,
+                core::BORDER_REPLICATE,
+                Scalar::default(),
+            )
+            .unwrap();
+            // The plate's corners (the box less its 2 px margin), sheared.
+            let (x0, y0) = (b.x as f64 + 2.0, b.y as f64 + 2.0);
+            let (x1, y1) = (x0 + b.w as f64 - 4.0, y0 + b.h as f64 - 4.0);
+            let shear = |x: f64, y: f64| [(x + k * (y - cy)) as f32, y as f32];
+            let quad = [shear(x0, y0), shear(x1, y0), shear(x1, y1), shear(x0, y1)];
+            let grow = (k * b.h as f64 / 2.0).ceil() as i32 + 2;
+            let boxed = LabelBox {
+                x: b.x - grow,
+                w: b.w + 2 * grow,
+                quad: Some(quad),
+                ..b
+            };
+            let got = read_plate(&frame, &boxed)
+                .unwrap()
+                .map(|t| t.as_str().to_string());
+            assert!(
+                got.is_none() || got.as_deref() == Some(tag),
+                "{tag} read as {got:?}"
+            );
+            exact += usize::from(got.as_deref() == Some(tag));
+        }
+        assert!(exact >= 3, "{exact} of {} sheared plates read", tags.len());
     }
 
     fn read(text: &str, turn: f64, px: f64) -> Option<String> {

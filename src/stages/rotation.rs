@@ -356,6 +356,7 @@ mod tests {
             h: 60,
             ink: 0.2,
             text: None,
+            quad: None,
         };
         let seg = |a: Point, c: Point| Segment {
             line: Line::through(a, c),

@@ -233,7 +233,9 @@ pub(super) fn outline_plates(input: &OutlineInput) -> Result<Vec<LabelBox>> {
             let got = read_patch(&input.pre.gray, ones, quad, veil)?;
 
             if let Some(ink) = got {
-                found.push((r, LabelBox::of(r, ink)));
+                let mut plate = LabelBox::of(r, ink);
+                plate.quad = fitted_quad(&c, &quad.0)?.map(|q| q.map(|p| [p.x, p.y]));
+                found.push((r, plate));
             }
         }
     }
@@ -311,6 +313,89 @@ fn plate_quad(
         rect.points(&mut quad)?;
     }
     Ok(Some((quad, cut)))
+}
+
+/// The plate's own four sides fitted to its outline `c`, from the turned
+/// rectangle `rect` (corners round it): each side a line through the
+/// outline's points nearest that side of the rectangle, each corner where
+/// two sides meet. A plate seen obliquely and turned is a general
+/// quadrilateral; its turned rectangle leaves its letters sheared. `None`
+/// where a side has too few points or a corner lands far from the
+/// rectangle's (a quarter of its short side).
+fn fitted_quad(c: &Vector<Point>, rect: &[Point2f; 4]) -> Result<Option<[Point2f; 4]>> {
+    // The outline's runs, a point a pixel (contours keep only the ends of
+    // straight runs).
+    let vertices: Vec<(f64, f64)> = c.iter().map(|p| (p.x as f64, p.y as f64)).collect();
+    let mut pts = Vec::new();
+    for (i, a) in vertices.iter().enumerate() {
+        let b = vertices[(i + 1) % vertices.len()];
+        let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
+        for k in 0..steps {
+            let t = k as f64 / steps as f64;
+            pts.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+        }
+    }
+    let corner = |i: usize| (rect[i % 4].x as f64, rect[i % 4].y as f64);
+    let side_len = |i: usize| {
+        let (a, b) = (corner(i), corner(i + 1));
+        (b.0 - a.0).hypot(b.1 - a.1)
+    };
+    let short = side_len(0).min(side_len(1));
+    if short < 4.0 {
+        return Ok(None);
+    }
+    // Each side's line as (point, unit direction), fitted by least squares
+    // (principal axis) to the outline points nearest to it.
+    let mut lines = Vec::with_capacity(4);
+    for i in 0..4 {
+        let (a, b) = (corner(i), corner(i + 1));
+        let len = side_len(i);
+        let (ux, uy) = ((b.0 - a.0) / len, (b.1 - a.1) / len);
+        let near: Vec<(f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|p| {
+                let (dx, dy) = (p.0 - a.0, p.1 - a.1);
+                let along = dx * ux + dy * uy;
+                let across = (dx * uy - dy * ux).abs();
+                along > 0.15 * len && along < 0.85 * len && across < 0.25 * short
+            })
+            .collect();
+        if near.len() < 3 {
+            return Ok(None);
+        }
+        let n = near.len() as f64;
+        let (mx, my) = near
+            .iter()
+            .fold((0.0, 0.0), |m, p| (m.0 + p.0 / n, m.1 + p.1 / n));
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for p in &near {
+            let (dx, dy) = (p.0 - mx, p.1 - my);
+            sxx += dx * dx;
+            sxy += dx * dy;
+            syy += dy * dy;
+        }
+        let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+        lines.push(((mx, my), (theta.cos(), theta.sin())));
+    }
+    let mut out = [Point2f::default(); 4];
+    for i in 0..4 {
+        // Corner i+1 is where side i meets side i+1.
+        let ((px, py), (dx, dy)) = lines[i];
+        let ((qx, qy), (ex, ey)) = lines[(i + 1) % 4];
+        let det = dx * (-ey) - dy * (-ex);
+        if det.abs() < 1e-6 {
+            return Ok(None);
+        }
+        let t = ((qx - px) * (-ey) - (qy - py) * (-ex)) / det;
+        let (x, y) = (px + t * dx, py + t * dy);
+        let want = corner(i + 1);
+        if (x - want.0).hypot(y - want.1) > 0.25 * short {
+            return Ok(None);
+        }
+        out[(i + 1) % 4] = Point2f::new(x as f32, y as f32);
+    }
+    Ok(Some(out))
 }
 
 /// Reads the plate `quad` on the grey image: rectified with a ring of
@@ -590,6 +675,38 @@ mod tests {
             .unwrap();
         }
         m
+    }
+
+    #[test]
+    fn a_sheared_plate_gets_its_own_corners_not_its_turned_rectangle() {
+        // A parallelogram: a plate turned and seen obliquely.
+        let corners = [(60, 40), (260, 40), (275, 110), (75, 110)];
+        let mut m =
+            Mat::new_rows_cols_with_default(160, 360, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        let poly = Vector::<Point>::from_iter(corners.map(|(x, y)| Point::new(x, y)));
+        imgproc::fill_convex_poly_def(&mut m, &poly, Scalar::all(255.0)).unwrap();
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours_def(
+            &m,
+            &mut contours,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_SIMPLE,
+        )
+        .unwrap();
+        let c = contours.get(0).unwrap();
+        let mut rect = [Point2f::default(); 4];
+        imgproc::min_area_rect(&c)
+            .unwrap()
+            .points(&mut rect)
+            .unwrap();
+        let quad = fitted_quad(&c, &rect).unwrap().expect("four sides");
+        for (x, y) in corners {
+            let d = quad
+                .iter()
+                .map(|q| (q.x as f64 - x as f64).hypot(q.y as f64 - y as f64))
+                .fold(f64::MAX, f64::min);
+            assert!(d <= 2.0, "corner ({x}, {y}) found {d:.1} px away: {quad:?}");
+        }
     }
 
     #[test]
