@@ -107,14 +107,15 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     };
     let dashed = take_dash(&mut line)?;
     let (text, confidence) = tesseract(&mut line)?;
-    // A second opinion, on strokes a pixel thinner, must read the same
-    // letters and digits: a bold letter misread on one stroke width
-    // (`BV395` as `RV395` at 0.86, while right readings scored from 0.84)
-    // is seldom misread the same way on another.
+    // A second opinion, on strokes a pixel thicker, must read the same
+    // letters and digits: a letter misread on one stroke width (`BV395`
+    // as `RV395` at 0.86, while right readings scored from 0.84) is
+    // seldom misread the same way on another. Thicker, not thinner: a
+    // thin font's strokes (the fixture's) break when thinned.
     let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(3, 3))?;
-    let mut thinner = Mat::default();
-    imgproc::dilate_def(&line, &mut thinner, &kernel)?;
-    let (again, _) = tesseract(&mut thinner)?;
+    let mut thicker = Mat::default();
+    imgproc::erode_def(&line, &mut thicker, &kernel)?;
+    let (again, _) = tesseract(&mut thicker)?;
     if bare(&again) != bare(&text) {
         return Ok(None);
     }
