@@ -1076,32 +1076,12 @@ impl WindowTest {
         // The letters are the plate's own: inside its outline, where the
         // closing filled them. Counted in its box alone, the dark things
         // a bright bar crosses (valve holes, shadows) beside it were text.
-        // Filled: letters the closing did not fill are holes in it.
-        let mut outer: Vector<Vector<Point>> = Vector::new();
-        imgproc::find_contours_def(
-            &component,
-            &mut outer,
-            imgproc::RETR_EXTERNAL,
-            imgproc::CHAIN_APPROX_SIMPLE,
-        )?;
-        let mut filled = Mat::zeros(component.rows(), component.cols(), core::CV_8UC1)?.to_mat()?;
-        imgproc::draw_contours(
-            &mut filled,
-            &outer,
-            -1,
-            Scalar::all(255.0),
-            imgproc::FILLED,
-            imgproc::LINE_8,
-            &core::no_array(),
-            i32::MAX,
-            Point::default(),
-        )?;
         // Cut by the frame, the plate's outline there is the closing's
         // border, which its letters reach: its box vouches for them.
         let counted = if frame_sides > 0 {
             letters_in(ink, plate)?
         } else {
-            letters_within(&Mat::roi(ink, window)?.try_clone()?, &filled, r)?
+            letters_within(ink, plate, &filled_outline(&component)?, window.tl())?
         };
         if counted < letters {
             return Ok(None);
@@ -1302,20 +1282,48 @@ fn letters_in(ink: &Mat, r: Rect) -> Result<usize> {
 }
 
 /// The separate strokes of `ink` in the box `r` whose centre lies in
-/// `region` (255): a dim letter's ink may reach past its plate's outline,
-/// its centre does not.
-fn letters_within(ink: &Mat, region: &Mat, r: Rect) -> Result<usize> {
+/// `region` (255; its pixel (0, 0) is the frame's `origin`): a dim
+/// letter's ink may reach past its plate's outline, its centre does not.
+fn letters_within(ink: &Mat, r: Rect, region: &Mat, origin: Point) -> Result<usize> {
     let roi = Mat::roi(ink, r)?.try_clone()?;
     let strokes = components(&roi, 8, None)?;
     let mut n = 0;
     for c in strokes.list.iter().skip(1).filter(|c| c.area >= 4) {
         let b = c.rect();
-        let (x, y) = (r.x + b.x + b.width / 2, r.y + b.y + b.height / 2);
+        let (x, y) = (
+            r.x - origin.x + b.x + b.width / 2,
+            r.y - origin.y + b.y + b.height / 2,
+        );
         if *region.at_2d::<u8>(y, x)? > 0 {
             n += 1;
         }
     }
     Ok(n)
+}
+
+/// The component `mask` (255) with its holes filled: letters the closing
+/// did not fill are holes in their plate.
+fn filled_outline(mask: &Mat) -> Result<Mat> {
+    let mut outer: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours_def(
+        mask,
+        &mut outer,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_SIMPLE,
+    )?;
+    let mut filled = Mat::zeros(mask.rows(), mask.cols(), core::CV_8UC1)?.to_mat()?;
+    imgproc::draw_contours(
+        &mut filled,
+        &outer,
+        -1,
+        Scalar::all(255.0),
+        imgproc::FILLED,
+        imgproc::LINE_8,
+        &core::no_array(),
+        i32::MAX,
+        Point::default(),
+    )?;
+    Ok(filled)
 }
 
 /// Unions boxes that overlap by more than half of the smaller one: the

@@ -100,25 +100,13 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     }
     let line = match plate.quad {
         Some(quad) => rectified_text(frame, quad)?,
-        _ => levelled_text(&Mat::roi(frame, r)?.try_clone()?)?,
+        None => levelled_text(&Mat::roi(frame, r)?.try_clone()?)?,
     };
     let Some(mut line) = line else {
         return Ok(None);
     };
     let dashed = take_dash(&mut line)?;
     let (text, confidence) = tesseract(&mut line)?;
-    // A second opinion, on strokes a pixel thicker, must read the same
-    // letters and digits: a letter misread on one stroke width (`BV395`
-    // as `RV395` at 0.86, while right readings scored from 0.84) is
-    // seldom misread the same way on another. Thicker, not thinner: a
-    // thin font's strokes (the fixture's) break when thinned.
-    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(3, 3))?;
-    let mut thicker = Mat::default();
-    imgproc::erode_def(&line, &mut thicker, &kernel)?;
-    let (again, _) = tesseract(&mut thicker)?;
-    if bare(&again) != bare(&text) {
-        return Ok(None);
-    }
     // Plates are printed in capitals, but the model often takes a capital
     // for its small letter (V for v, in a font whose two are alike): held
     // to capitals by the whitelist, it then reads the line right at a
@@ -136,6 +124,19 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
         return Ok(None);
     }
     if !accounts_for_glyphs(&text, glyphs(&line)?) {
+        return Ok(None);
+    }
+    // A second opinion, on strokes a pixel thicker, must read the same
+    // letters and digits: a letter misread on one stroke width (`BV395`
+    // as `RV395` at 0.86, while right readings scored from 0.84) is
+    // seldom misread the same way on another. Thicker, not thinner: a
+    // thin font's strokes (the fixture's) break when thinned. Asked last,
+    // of a reading that passed every other test.
+    let kernel = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(3, 3))?;
+    let mut thicker = Mat::default();
+    imgproc::erode_def(&line, &mut thicker, &kernel)?;
+    let (again, _) = tesseract(&mut thicker)?;
+    if bare(&again) != bare(&text) {
         return Ok(None);
     }
     Ok(PlateText::new(&text, confidence))
@@ -237,7 +238,23 @@ fn rectified_text(frame: &Mat, quad: [[f32; 2]; 4]) -> Result<Option<Mat>> {
     let scale = PLATE_HEIGHT_PX / short;
     let out = Size::new((long * scale).round() as i32, PLATE_HEIGHT_PX as i32);
     let (w, h) = (out.width as f32, out.height as f32);
-    let src = Vector::<core::Point2f>::from_iter(q);
+    // Only the plate's part of the frame is made grey: the warp samples
+    // no pixel outside the quadrilateral's box (and one beyond it).
+    let (x0, y0, x1, y1) = q.iter().fold(
+        (f32::MAX, f32::MAX, f32::MIN, f32::MIN),
+        |(a, b, c, d), p| (a.min(p.x), b.min(p.y), c.max(p.x), d.max(p.y)),
+    );
+    let part = Rect::new(
+        x0.floor() as i32 - 2,
+        y0.floor() as i32 - 2,
+        (x1 - x0).ceil() as i32 + 5,
+        (y1 - y0).ceil() as i32 + 5,
+    ) & Rect::new(0, 0, frame.cols(), frame.rows());
+    if part.width <= 0 || part.height <= 0 {
+        return Ok(None);
+    }
+    let origin = core::Point2f::new(part.x as f32, part.y as f32);
+    let src = Vector::<core::Point2f>::from_iter(q.into_iter().map(|p| p - origin));
     let dst = Vector::<core::Point2f>::from_iter([
         core::Point2f::new(0.0, 0.0),
         core::Point2f::new(w, 0.0),
@@ -246,7 +263,7 @@ fn rectified_text(frame: &Mat, quad: [[f32; 2]; 4]) -> Result<Option<Mat>> {
     ]);
     let m = imgproc::get_perspective_transform(&src, &dst, core::DECOMP_LU)?;
     let mut grey = Mat::default();
-    imgproc::cvt_color_def(frame, &mut grey, imgproc::COLOR_BGR2GRAY)?;
+    imgproc::cvt_color_def(&Mat::roi(frame, part)?, &mut grey, imgproc::COLOR_BGR2GRAY)?;
     let mut level = Mat::default();
     imgproc::warp_perspective(
         &grey,

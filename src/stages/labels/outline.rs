@@ -117,12 +117,16 @@ const PAIR_LETTERS: usize = 2;
 const PAIR_CENTRED: (f64, f64) = (0.12, 0.15);
 /// The gap between the two letters, in letter heights, at most (one word).
 const PAIR_GAP: f64 = 2.5;
+/// Blobs a two-letter plate shows at most: the letters and a dash.
+const PAIR_MAX_BLOBS: usize = 3;
+
 /// Steepest line of letters (rise over run) in a word's box found
 /// without a plate: a plate turned by up to 30 degrees in the image.
 const LOOSE_TILT: f64 = 0.58;
-
-/// Blobs a two-letter plate shows at most: the letters and a dash.
-const PAIR_MAX_BLOBS: usize = 3;
+/// Letters beyond which no tilted line is looked for (the search is over
+/// pairs of them): twice the longest text a plate carries. Clutter's
+/// blobs by the hundred keep to the level line, at a bounded cost.
+const LOOSE_MAX_LETTERS: usize = 2 * super::MAX_TEXT_LEN;
 
 /// A letter is at least this share of the plate's width tall (a plate
 /// with a 40% margin carries letters of a quarter of its width; specks of
@@ -591,7 +595,7 @@ pub(super) fn text_row(dark: &Mat, min_letters: usize, pair: bool, centred: bool
             }
         };
         try_line(level, 0.0, 0.0);
-        if !centred {
+        if !centred && letters.len() <= LOOSE_MAX_LETTERS {
             for (i, a) in letters.iter().enumerate() {
                 for b in &letters[i + 1..] {
                     let dx = b.0 - a.0;
