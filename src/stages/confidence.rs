@@ -7,9 +7,11 @@
 //! texture, and the pilot is told to turn by a line that is not there. A
 //! module's top edge differs in kind: it is long, its edge pixels run all
 //! along it, it is the border of two surfaces along its whole length (the
-//! same side brighter everywhere), and few other long level lines in the
-//! frame disagree with it about the heading. The confidence combines
-//! these measurements; below a threshold the frame says `search`.
+//! same side brighter everywhere), few other long level lines in the
+//! frame disagree with it about the heading, and few repeat it: a module
+//! shows a handful of long parallel edges, a field of sand ripples a
+//! dozen. The confidence combines these measurements; below a threshold
+//! the frame says `search`.
 
 use super::profile::{ProfileWidths, MIN_STEP};
 use super::rotation::ClassifiedLine;
@@ -33,6 +35,11 @@ pub struct ReferenceEvidence {
     /// Long level lines (surface edges at least half the reference's
     /// length) that disagree with the reference about the heading.
     pub rivals: usize,
+    /// Long level lines (surface edges at least half the reference's
+    /// length, itself included) that agree with it about the heading: a
+    /// module's top shows its front edge, the rim's inner edge and the
+    /// far edge; a lit field of ripples shows many crests, all parallel.
+    pub parallels: usize,
     /// Near-vertical lines with an end near an end of the reference: the
     /// module's corners. Not a factor of [`confidence`]: module edges on
     /// the tuning sets had none as often as one (median 1), seabed crests
@@ -136,15 +143,20 @@ pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<R
         steady += agrees as usize;
     }
     let psi = ctx.camera.psi_deg(r.line());
-    let rivals = ctx
+    let long_level: Vec<f64> = ctx
         .lines
         .iter()
         .filter(|l| l.class.is_horizontal() && l.segment.support > 0)
         .filter(|l| l.segment.length() >= 0.5 * length)
-        .filter(|l| {
-            let apart = (ctx.camera.psi_deg(l.line()) - psi).abs();
-            apart > ctx.family_tol_deg && (apart - 90.0).abs() > OTHER_SIDE_DEG
-        })
+        .map(|l| (ctx.camera.psi_deg(l.line()) - psi).abs())
+        .collect();
+    let rivals = long_level
+        .iter()
+        .filter(|&&apart| apart > ctx.family_tol_deg && (apart - 90.0).abs() > OTHER_SIDE_DEG)
+        .count();
+    let parallels = long_level
+        .iter()
+        .filter(|&&apart| apart <= ctx.family_tol_deg)
         .count();
     let reach = CORNER_REACH * ctx.camera.width;
     let ends = [s.start, s.end];
@@ -168,6 +180,7 @@ pub fn reference_evidence(r: &ClassifiedLine, ctx: &EvidenceContext) -> Result<R
             0.0
         },
         rivals,
+        parallels,
         corners,
     })
 }
@@ -258,12 +271,15 @@ impl Candidate {
 /// evidence is as a module's edge shows it and falling to 0 as it looks
 /// like texture. A product, because each alone is necessary: a long run
 /// with no steady step is a shading gradient, a steady step among many
-/// long level lines of other headings is one of a seabed's ripples.
+/// long level lines of other headings is one of a seabed's ripples, and
+/// so is one among more parallel crests than a module has edges.
 pub fn confidence(e: &ReferenceEvidence) -> f64 {
     let run = ramp(e.length * e.coverage, RUN_WEAK, RUN_SURE);
     let step = ramp(e.steady_step, STEADY_WEAK, STEADY_SURE);
     let agreement = 1.0 / (1.0 + (e.rivals as f64 / RIVALS_HALF).powi(2));
-    run * step * agreement
+    let repeats = e.parallels.saturating_sub(MODULE_PARALLELS) as f64;
+    let single = 1.0 / (1.0 + (repeats / REPEATS_HALF).powi(2));
+    run * step * agreement * single
 }
 
 /// 0 at or below `weak`, 1 at or above `sure`, linear between.
@@ -281,6 +297,14 @@ const STEADY_WEAK: f64 = 0.5;
 const STEADY_SURE: f64 = 0.85;
 /// This many disagreeing long level lines halve the confidence.
 const RIVALS_HALF: f64 = 3.0;
+/// Long parallel level lines a module shows at most, the reference
+/// included: on the tuning sets' frames with a module edge claimed (979),
+/// 1-5 in all but 9 (6 and 7); a lit ripple field seen by a 1080p camera
+/// tilted 50 deg (held-out seed 9504, looked at after it was scored) 7-11.
+const MODULE_PARALLELS: usize = 5;
+/// This many parallel long level lines beyond [`MODULE_PARALLELS`] halve
+/// the confidence.
+const REPEATS_HALF: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {
@@ -391,6 +415,61 @@ mod tests {
         assert!(confidence(&evidence(&module, &sparse, &[sparse])) < 0.5);
     }
 
+    /// Ripples under the lamp, all parallel: each crest a steady step
+    /// along its whole length and no rival heading, but ten of them. A
+    /// module's front edge with the rim's inner edge and the far edge
+    /// parallel to it stays sure.
+    #[test]
+    fn a_field_of_parallel_crests_is_not_sure_a_module_edge_is() {
+        let mut sand =
+            Mat::new_rows_cols_with_default(H, W, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for y in 0..H {
+            let v = if (y / 18) % 2 == 0 { 130.0 } else { 70.0 };
+            imgproc::line(
+                &mut sand,
+                CvPoint::new(0, y),
+                CvPoint::new(W - 1, y),
+                Scalar::all(v),
+                1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        let crests: Vec<ClassifiedLine> = (1..=10)
+            .map(|i| {
+                let y = 18.0 * i as f64;
+                classified(Point::new(40.0, y), Point::new(600.0, y), 560)
+            })
+            .collect();
+        let e = evidence(&sand, &crests[4], &crests);
+        assert_eq!(
+            (e.steady_step, e.rivals, e.parallels),
+            (1.0, 0, 10),
+            "{e:?}"
+        );
+        let unsure = confidence(&e);
+        assert!(unsure < 0.15, "{unsure} {e:?}");
+
+        let mut module =
+            Mat::new_rows_cols_with_default(H, W, core::CV_8UC1, Scalar::all(40.0)).unwrap();
+        imgproc::rectangle(
+            &mut module,
+            core::Rect::new(60, 60, 520, 140),
+            Scalar::all(150.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let edge = classified(Point::new(60.0, 200.0), Point::new(580.0, 200.0), 520);
+        let rim = classified(Point::new(70.0, 180.0), Point::new(570.0, 180.0), 480);
+        let far = classified(Point::new(60.0, 60.0), Point::new(580.0, 60.0), 520);
+        let e = evidence(&module, &edge, &[edge, rim, far]);
+        assert_eq!(e.parallels, 3, "{e:?}");
+        assert!(confidence(&e) >= 0.8, "{e:?}");
+    }
+
     #[test]
     fn confidence_stays_in_the_unit_interval() {
         let cases = [
@@ -400,6 +479,7 @@ mod tests {
                 coverage: 1.0,
                 steady_step: 1.0,
                 rivals: 0,
+                parallels: 1,
                 corners: 9,
             },
             ReferenceEvidence {
@@ -407,6 +487,7 @@ mod tests {
                 coverage: 0.9,
                 steady_step: 0.75,
                 rivals: 100,
+                parallels: 100,
                 corners: 0,
             },
         ];
