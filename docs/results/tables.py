@@ -118,6 +118,17 @@ HELDOUT = [  # (set name, start file, current file)
     ("9302", "heldout3-9302-start.json", "heldout3-9302.json"),
     ("9303-cam", "heldout3-9303-cam-start.json", "heldout3-9303-cam.json"),
     ("9304-hd", "heldout3-9304-hd-start.json", "heldout3-9304-hd.json"),
+    # The third and fourth draws (2026-12-18's third stop): "start" is
+    # commit b6a25f2, "now" the repetition factor of the reference's
+    # confidence. The third was looked at after it was scored.
+    ("9501", "heldout5-9501-start.json", "heldout5-9501.json"),
+    ("9502", "heldout5-9502-start.json", "heldout5-9502.json"),
+    ("9503-cam", "heldout5-9503-cam-start.json", "heldout5-9503-cam.json"),
+    ("9504-hd", "heldout5-9504-hd-start.json", "heldout5-9504-hd.json"),
+    ("9601", "heldout6-9601-start.json", "heldout6-9601.json"),
+    ("9602", "heldout6-9602-start.json", "heldout6-9602.json"),
+    ("9603-cam", "heldout6-9603-cam-start.json", "heldout6-9603-cam.json"),
+    ("9604-hd", "heldout6-9604-hd-start.json", "heldout6-9604-hd.json"),
 ]
 HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
                 "reference when blind"]
