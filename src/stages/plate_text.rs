@@ -123,7 +123,7 @@ pub fn read_plate(frame: &Mat, plate: &LabelBox) -> Result<Option<PlateText>> {
     if confidence < MIN_TEXT_CONFIDENCE || !is_tag(&text) {
         return Ok(None);
     }
-    if !accounts_for_glyphs(&text, glyphs(&line)?) {
+    if !accounts_for_glyphs(&text, &glyphs(&line)?) {
         return Ok(None);
     }
     // A second opinion, on strokes a pixel thicker, must read the same
@@ -194,14 +194,18 @@ fn bare(text: &str) -> String {
         .collect()
 }
 
-/// Whether a reading accounts for the plate's glyph blobs: a confident
-/// "V7" on a plate whose ink holds three ("MV 7", its M in the plate's
-/// shadow) is a letter lost, not a tag. More letters than blobs is glyphs
-/// the blur merged ("MV" as one blob), which loses none (held-out
-/// 9201-9204: 101 -> 126 of 621 exact, none wrong, against requiring as
-/// many letters as blobs).
-fn accounts_for_glyphs(text: &str, blobs: usize) -> bool {
-    text.chars().filter(char::is_ascii_alphanumeric).count() >= blobs
+/// Whether a reading accounts for the plate's glyph blobs, and the blobs
+/// for the reading. A confident "V7" on a plate whose ink holds three
+/// ("MV 7", its M in the plate's shadow) is a letter lost, not a tag.
+/// More letters than blobs is glyphs the blur merged ("MV" as one blob,
+/// held-out 9201-9204: 101 -> 126 of 621 exact, none wrong, against
+/// requiring as many letters as blobs), but only as many as the blobs
+/// are wide enough for ([`Glyphs::room`]): the LSTM's decoder may repeat
+/// a letter it sees ("V 20" read "VV 20" on all 9 reads of a held-out
+/// 1080p plate, its V one glyph wide).
+fn accounts_for_glyphs(text: &str, glyphs: &Glyphs) -> bool {
+    let letters = text.chars().filter(char::is_ascii_alphanumeric).count();
+    letters >= glyphs.count && letters <= glyphs.room
 }
 
 /// The plate inside its own quadrilateral `quad` (frame px, corners round
@@ -458,23 +462,63 @@ fn take_dash(line: &mut Mat) -> Result<bool> {
 /// a dash, a dot of dust or a stroke of the rim is shorter.
 const GLYPH_HEIGHT_SHARE: f64 = 0.6;
 
-/// The glyphs of a black-on-white line: its 8-connected ink blobs at
-/// least [`GLYPH_HEIGHT_SHARE`] as tall as the tallest.
-fn glyphs(line: &Mat) -> Result<usize> {
+/// The glyph blobs of a line of text and how many glyphs they can hold.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Glyphs {
+    /// Ink blobs at least [`GLYPH_HEIGHT_SHARE`] as tall as the tallest.
+    count: usize,
+    /// Glyphs the blobs hold at most: each blob as many as it is wide in
+    /// units of the line's narrowest glyph (one at least), rounded.
+    room: usize,
+}
+
+/// The width unit, in glyph heights: the narrowest glyph blob's width
+/// held within these. Narrower is a thin glyph (`1`, `I`), not the unit;
+/// wider is glyphs merged (a line of only `PV` merged and a `1`). The
+/// drawn fonts' capitals are 0.9-1.5 heights wide after the blur, two
+/// merged 1.7 and more; a narrow font's capitals 0.55-0.7.
+const UNIT_HEIGHTS: (f64, f64) = (0.5, 1.1);
+
+/// The glyphs of a black-on-white line (8-connected ink blobs).
+fn glyphs(line: &Mat) -> Result<Glyphs> {
     let mut ink = Mat::default();
     imgproc::threshold(line, &mut ink, 127.0, 255.0, imgproc::THRESH_BINARY_INV)?;
     let parts = crate::imaging::components::components(&ink, 8, None)?;
-    let heights: Vec<i32> = parts
+    let blobs: Vec<(f64, f64)> = parts
         .list
         .iter()
         .skip(1)
-        .map(|c| c.bottom - c.top)
+        .map(|c| ((c.right - c.left) as f64, (c.bottom - c.top) as f64))
         .collect();
-    let tallest = heights.iter().copied().max().unwrap_or(0) as f64;
-    Ok(heights
+    Ok(glyph_room(&blobs))
+}
+
+/// [`Glyphs`] of blobs given as (width, height) px.
+fn glyph_room(blobs: &[(f64, f64)]) -> Glyphs {
+    let tallest = blobs.iter().map(|b| b.1).fold(0.0, f64::max);
+    let mut widths: Vec<f64> = blobs
         .iter()
-        .filter(|h| **h as f64 >= GLYPH_HEIGHT_SHARE * tallest)
-        .count())
+        .filter(|b| b.1 >= GLYPH_HEIGHT_SHARE * tallest)
+        .map(|b| b.0.max(1.0))
+        .collect();
+    if widths.is_empty() {
+        return Glyphs { count: 0, room: 0 };
+    }
+    widths.sort_by(f64::total_cmp);
+    let (thin, merged) = (UNIT_HEIGHTS.0 * tallest, UNIT_HEIGHTS.1 * tallest);
+    let unit = widths
+        .iter()
+        .copied()
+        .find(|w| *w >= thin)
+        .unwrap_or(thin)
+        .min(merged);
+    Glyphs {
+        count: widths.len(),
+        room: widths
+            .iter()
+            .map(|w| ((w / unit).round() as usize).max(1))
+            .sum(),
+    }
 }
 
 /// Otsu's level over the pixels of `grey` that `mask` sets; `None` with
@@ -685,11 +729,33 @@ mod tests {
 
     #[test]
     fn a_reading_must_account_for_every_glyph_blob_but_merged_glyphs_pass() {
-        assert!(!accounts_for_glyphs("V7", 3), "a letter lost");
-        assert!(!accounts_for_glyphs("HV-0", 4));
-        assert!(accounts_for_glyphs("MV 7", 3));
-        assert!(accounts_for_glyphs("MV 7", 2), "M and V merged");
-        assert!(accounts_for_glyphs("PV-161", 4));
+        let g = |count, room| Glyphs { count, room };
+        assert!(!accounts_for_glyphs("V7", &g(3, 3)), "a letter lost");
+        assert!(!accounts_for_glyphs("HV-0", &g(4, 4)));
+        assert!(accounts_for_glyphs("MV 7", &g(3, 3)));
+        assert!(accounts_for_glyphs("MV 7", &g(2, 3)), "M and V merged");
+        assert!(accounts_for_glyphs("PV-161", &g(4, 6)));
+        assert!(!accounts_for_glyphs("VV 20", &g(3, 3)), "a letter repeated");
+    }
+
+    /// Widths and heights of glyph blobs as on the held-out 1080p plate
+    /// `V 20` (its V 1.47 heights wide, the 2 and 0 1.22 and 1.25) and a
+    /// plate whose `FV` merged (2.0, then 1.03 and 0.94).
+    #[test]
+    fn a_blob_holds_as_many_glyphs_as_it_is_wide() {
+        let h = 32.0;
+        let v20 = [(1.47 * h, h), (1.22 * h, h), (1.25 * h, h), (0.3 * h, 0.2 * h)];
+        assert_eq!(glyph_room(&v20), Glyphs { count: 3, room: 3 });
+        let fv59 = [(2.0 * h, h), (1.03 * h, h), (0.94 * h, h)];
+        assert_eq!(glyph_room(&fv59), Glyphs { count: 3, room: 4 });
+        // `PV-385` as `PV`, `38` and `5`: the 5 is the unit.
+        let pv385 = [(2.27 * h, h), (2.08 * h, h), (0.96 * h, h)];
+        assert_eq!(glyph_room(&pv385), Glyphs { count: 3, room: 5 });
+        // A thin 1 is not the unit: `PV 1` with `PV` merged has no glyph of
+        // ordinary width, and the widest a glyph is is the unit.
+        let pv1 = [(2.2 * h, h), (0.35 * h, h)];
+        assert_eq!(glyph_room(&pv1), Glyphs { count: 2, room: 3 });
+        assert_eq!(glyph_room(&[]), Glyphs { count: 0, room: 0 });
     }
 
     #[test]
