@@ -129,6 +129,12 @@ HELDOUT = [  # (set name, start file, current file)
     ("9602", "heldout6-9602-start.json", "heldout6-9602.json"),
     ("9603-cam", "heldout6-9603-cam-start.json", "heldout6-9603-cam.json"),
     ("9604-hd", "heldout6-9604-hd-start.json", "heldout6-9604-hd.json"),
+    # The fifth draw: scored once, for the start and the build with the
+    # repetition factor and the glyph-room rule of plate reading.
+    ("9701", "heldout7-9701-start.json", "heldout7-9701.json"),
+    ("9702", "heldout7-9702-start.json", "heldout7-9702.json"),
+    ("9703-cam", "heldout7-9703-cam-start.json", "heldout7-9703-cam.json"),
+    ("9704-hd", "heldout7-9704-hd-start.json", "heldout7-9704-hd.json"),
 ]
 HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
                 "reference when blind"]
