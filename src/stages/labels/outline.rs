@@ -53,6 +53,14 @@ const MAX_READS: usize = 48;
 /// views the tool is specified for).
 const MIN_RECT_FILL: f64 = 0.78;
 
+/// An outline that fills its turned rectangle less than the above may
+/// still be a plate: it fills at least this share of the polygon its hull
+/// simplifies to (four corners, or three to six for a plate cut by the
+/// frame), and a cut one at least [`MIN_CUT_POLYGON_RECT_FILL`] of its
+/// turned rectangle.
+const POLYGON_FILL: f64 = 0.9;
+const MIN_CUT_POLYGON_RECT_FILL: f64 = 0.55;
+
 /// The same for a plate cut by the frame: a turned plate's cut part is a
 /// slanted quadrilateral or pentagon.
 const MIN_CUT_RECT_FILL: f64 = 0.7;
@@ -267,7 +275,8 @@ fn inside(r: Rect, p: Rect) -> bool {
 }
 
 /// The plate's quadrilateral (corners in order round it) where the
-/// outline `c` is plate-shaped: convex, filling its turned rectangle,
+/// outline `c` is plate-shaped: convex, filling its turned rectangle (or,
+/// sheared or cut by the frame, the polygon its hull simplifies to),
 /// elongated within [`ASPECT`]. A plate cut by the frame keeps the cut
 /// part's turned rectangle.
 fn plate_quad(
@@ -289,7 +298,7 @@ fn plate_quad(
     } else {
         (ASPECT.0, MIN_RECT_FILL)
     };
-    if aspect < least || aspect > ASPECT.1 || area < fill * rw * rh {
+    if aspect < least || aspect > ASPECT.1 {
         return Ok(None);
     }
     let mut hull: Vector<Point> = Vector::new();
@@ -297,6 +306,22 @@ fn plate_quad(
     let hull_area = imgproc::contour_area_def(&hull)?;
     if hull_area <= 0.0 || area < MIN_SOLIDITY * hull_area {
         return Ok(None);
+    }
+    if area < fill * rw * rh {
+        // A plate turned and seen obliquely is a sheared quadrilateral
+        // that fills its turned rectangle poorly, but its own four
+        // corners well; cut by the frame, the part in view is a polygon
+        // of three to six corners (a corner of the plate cut off, or two).
+        let perimeter = imgproc::arc_length(&hull, true)?;
+        let mut approx: Vector<Point> = Vector::new();
+        imgproc::approx_poly_dp(&hull, &mut approx, 0.04 * perimeter, true)?;
+        let corners = if cut { 3..=6 } else { 4..=4 };
+        let polygon = corners.contains(&approx.len())
+            && area >= POLYGON_FILL * imgproc::contour_area_def(&approx)?
+            && (!cut || area >= MIN_CUT_POLYGON_RECT_FILL * rw * rh);
+        if !polygon {
+            return Ok(None);
+        }
     }
     // Four corners of the hull where it has them (perspective: a
     // trapezoid); else, and for a plate cut by the frame, the turned
@@ -527,6 +552,12 @@ fn read_patch(
     if inked < INK_SHARE.0 || inked > INK_SHARE.1 {
         return Ok(None);
     }
+    // The text is clear of the plate's edges; ink touching them is the
+    // surface, where the outline's corners miss the plate's (a corner of
+    // dark surface in the patch made a two-letter plate three blobs).
+    if !cut {
+        clear_edge_blobs(&mut dark_valid)?;
+    }
     let row = text_row(
         &dark_valid,
         if cut { MIN_CUT_LETTERS } else { MIN_STROKES },
@@ -534,6 +565,32 @@ fn read_patch(
         true,
     )?;
     Ok(row.then_some(inked))
+}
+
+/// Ink blobs that touch the edge of `dark` (the plate's inside) taken
+/// out: a plate's text is clear of its edges; what touches them is the
+/// surface where the outline's corners miss the plate's.
+fn clear_edge_blobs(dark: &mut Mat) -> Result<()> {
+    let parts = components(dark, 8, None)?;
+    let (w, h) = (dark.cols(), dark.rows());
+    let edge: Vec<bool> = parts
+        .list
+        .iter()
+        .map(|c| c.left <= 0 || c.top <= 0 || c.right >= w || c.bottom >= h)
+        .collect();
+    if !edge.iter().skip(1).any(|e| *e) {
+        return Ok(());
+    }
+    for y in 0..h {
+        let labels = parts.labels.at_row::<i32>(y)?.to_vec();
+        let row = dark.at_row_mut::<u8>(y)?;
+        for (v, l) in row.iter_mut().zip(labels) {
+            if l > 0 && edge[l as usize] {
+                *v = 0;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Whether the ink `dark` (the rectified plate's inside, long side along
@@ -711,6 +768,113 @@ mod tests {
                 .fold(f64::MAX, f64::min);
             assert!(d <= 2.0, "corner ({x}, {y}) found {d:.1} px away: {quad:?}");
         }
+    }
+
+    /// The outline of a filled polygon drawn in a `w` x `h` frame, with
+    /// its area and box, as the level cuts give it.
+    fn outline(w: i32, h: i32, corners: &[(i32, i32)]) -> (Vector<Point>, f64, Rect) {
+        let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        let poly = Vector::<Point>::from_iter(corners.iter().map(|&(x, y)| Point::new(x, y)));
+        imgproc::fill_convex_poly_def(&mut m, &poly, Scalar::all(255.0)).unwrap();
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours_def(
+            &m,
+            &mut contours,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_SIMPLE,
+        )
+        .unwrap();
+        let c = contours.get(0).unwrap();
+        let area = imgproc::contour_area_def(&c).unwrap();
+        let r = imgproc::bounding_rect(&c).unwrap();
+        (c, area, r)
+    }
+
+    #[test]
+    fn a_sheared_plate_and_a_cut_one_are_plate_shaped_a_blob_is_not() {
+        let (w, h) = (400, 300);
+        let shaped = |corners: &[(i32, i32)]| {
+            let (c, area, r) = outline(w, h, corners);
+            plate_quad(&c, area, r, (w, h)).unwrap().is_some()
+        };
+        // A parallelogram sheared by 45 deg fills about 0.7 of its turned
+        // rectangle; a level rectangle is plainly a plate.
+        assert!(shaped(&[(100, 100), (220, 100), (300, 160), (180, 160)]));
+        assert!(shaped(&[(100, 100), (260, 100), (260, 150), (100, 150)]));
+        // A plate turned 35 deg and cut by the frame's bottom: a pentagon.
+        assert!(shaped(&[
+            (150, 230),
+            (260, 160),
+            (300, 220),
+            (290, 299),
+            (190, 299)
+        ]));
+        // A cross-shaped blob of the same size is not.
+        let (c, area, r) = outline(w, h, &[(100, 100), (260, 100), (260, 140), (100, 140)]);
+        let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        imgproc::rectangle(
+            &mut m,
+            Rect::new(100, 100, 200, 20),
+            Scalar::all(255.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        imgproc::rectangle(
+            &mut m,
+            Rect::new(190, 40, 20, 140),
+            Scalar::all(255.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours_def(
+            &m,
+            &mut contours,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_SIMPLE,
+        )
+        .unwrap();
+        let cross = contours.get(0).unwrap();
+        let cross_area = imgproc::contour_area_def(&cross).unwrap();
+        let cross_r = imgproc::bounding_rect(&cross).unwrap();
+        assert!(plate_quad(&c, area, r, (w, h)).unwrap().is_some());
+        assert!(plate_quad(&cross, cross_area, cross_r, (w, h))
+            .unwrap()
+            .is_none());
+    }
+
+    #[test]
+    fn ink_touching_the_plates_edge_is_not_its_text() {
+        // Two letters in the middle, and dark surface along two ends where
+        // the outline's corners missed the plate's: blobs that are no
+        // letters, too many for a two-letter plate.
+        let mut m = ink(120, 30, &[(40, 6, 12, 18), (68, 6, 12, 18)]);
+        imgproc::rectangle(
+            &mut m,
+            Rect::new(108, 0, 12, 30),
+            Scalar::all(255.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        imgproc::rectangle(
+            &mut m,
+            Rect::new(0, 0, 6, 30),
+            Scalar::all(255.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )
+        .unwrap();
+        assert!(!text_row(&m, MIN_STROKES, true, true).unwrap());
+        clear_edge_blobs(&mut m).unwrap();
+        assert_eq!(core::count_non_zero(&m).unwrap(), 2 * 12 * 18);
+        assert!(text_row(&m, MIN_STROKES, true, true).unwrap());
     }
 
     #[test]
