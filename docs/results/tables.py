@@ -135,6 +135,12 @@ HELDOUT = [  # (set name, start file, current file)
     ("9702", "heldout7-9702-start.json", "heldout7-9702.json"),
     ("9703-cam", "heldout7-9703-cam-start.json", "heldout7-9703-cam.json"),
     ("9704-hd", "heldout7-9704-hd-start.json", "heldout7-9704-hd.json"),
+    # The sixth draw: "start" commit 6124637, "now" the outline's rules
+    # of commit 9d05ad4 (edge ink, sheared and cut plate shapes).
+    ("9801", "heldout8-9801-start.json", "heldout8-9801.json"),
+    ("9802", "heldout8-9802-start.json", "heldout8-9802.json"),
+    ("9803-cam", "heldout8-9803-cam-start.json", "heldout8-9803-cam.json"),
+    ("9804-hd", "heldout8-9804-hd-start.json", "heldout8-9804-hd.json"),
 ]
 HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
                 "reference when blind"]
