@@ -744,7 +744,12 @@ mod tests {
     #[test]
     fn a_blob_holds_as_many_glyphs_as_it_is_wide() {
         let h = 32.0;
-        let v20 = [(1.47 * h, h), (1.22 * h, h), (1.25 * h, h), (0.3 * h, 0.2 * h)];
+        let v20 = [
+            (1.47 * h, h),
+            (1.22 * h, h),
+            (1.25 * h, h),
+            (0.3 * h, 0.2 * h),
+        ];
         assert_eq!(glyph_room(&v20), Glyphs { count: 3, room: 3 });
         let fv59 = [(2.0 * h, h), (1.03 * h, h), (0.94 * h, h)];
         assert_eq!(glyph_room(&fv59), Glyphs { count: 3, room: 4 });
