@@ -141,6 +141,12 @@ HELDOUT = [  # (set name, start file, current file)
     ("9802", "heldout8-9802-start.json", "heldout8-9802.json"),
     ("9803-cam", "heldout8-9803-cam-start.json", "heldout8-9803-cam.json"),
     ("9804-hd", "heldout8-9804-hd-start.json", "heldout8-9804-hd.json"),
+    # The seventh draw: this stop's start (b6a25f2) against its end
+    # (5d2dbe7), scored once.
+    ("9901", "heldout9-9901-start.json", "heldout9-9901.json"),
+    ("9902", "heldout9-9902-start.json", "heldout9-9902.json"),
+    ("9903-cam", "heldout9-9903-cam-start.json", "heldout9-9903-cam.json"),
+    ("9904-hd", "heldout9-9904-hd-start.json", "heldout9-9904-hd.json"),
 ]
 HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
                 "reference when blind"]
