@@ -147,6 +147,11 @@ HELDOUT = [  # (set name, start file, current file)
     ("9902", "heldout9-9902-start.json", "heldout9-9902.json"),
     ("9903-cam", "heldout9-9903-cam-start.json", "heldout9-9903-cam.json"),
     ("9904-hd", "heldout9-9904-hd-start.json", "heldout9-9904-hd.json"),
+    # The eighth draw, as the seventh.
+    ("10001", "heldout10-10001-start.json", "heldout10-10001.json"),
+    ("10002", "heldout10-10002-start.json", "heldout10-10002.json"),
+    ("10003-cam", "heldout10-10003-cam-start.json", "heldout10-10003-cam.json"),
+    ("10004-hd", "heldout10-10004-hd-start.json", "heldout10-10004-hd.json"),
 ]
 HELD_METRICS = ["turn acc (cov)", "yaw MAE deg", "sway", "label P/R/F1", "false structure",
                 "reference when blind"]
