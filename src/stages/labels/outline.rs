@@ -307,35 +307,33 @@ fn plate_quad(
     if hull_area <= 0.0 || area < MIN_SOLIDITY * hull_area {
         return Ok(None);
     }
+    // The hull simplified to its corners: four for a plate, seen in
+    // perspective a trapezoid.
+    let perimeter = imgproc::arc_length(&hull, true)?;
+    let mut approx: Vector<Point> = Vector::new();
+    imgproc::approx_poly_dp(&hull, &mut approx, 0.04 * perimeter, true)?;
+    let approx_area = imgproc::contour_area_def(&approx)?;
     if area < fill * rw * rh {
         // A plate turned and seen obliquely is a sheared quadrilateral
         // that fills its turned rectangle poorly, but its own four
         // corners well; cut by the frame, the part in view is a polygon
         // of three to six corners (a corner of the plate cut off, or two).
-        let perimeter = imgproc::arc_length(&hull, true)?;
-        let mut approx: Vector<Point> = Vector::new();
-        imgproc::approx_poly_dp(&hull, &mut approx, 0.04 * perimeter, true)?;
         let corners = if cut { 3..=6 } else { 4..=4 };
         let polygon = corners.contains(&approx.len())
-            && area >= POLYGON_FILL * imgproc::contour_area_def(&approx)?
+            && area >= POLYGON_FILL * approx_area
             && (!cut || area >= MIN_CUT_POLYGON_RECT_FILL * rw * rh);
         if !polygon {
             return Ok(None);
         }
     }
-    // Four corners of the hull where it has them (perspective: a
-    // trapezoid); else, and for a plate cut by the frame, the turned
-    // rectangle's.
-    let perimeter = imgproc::arc_length(&hull, true)?;
-    let mut approx: Vector<Point> = Vector::new();
-    imgproc::approx_poly_dp(&hull, &mut approx, 0.04 * perimeter, true)?;
+    // The plate's corners: the hull's four where it has them; else, and
+    // for a plate cut by the frame, the turned rectangle's.
     let mut quad = [Point2f::default(); 4];
     if approx.len() == 4 && !cut {
         for (q, p) in quad.iter_mut().zip(approx.iter()) {
             *q = Point2f::new(p.x as f32, p.y as f32);
         }
-        let quad_area = imgproc::contour_area_def(&approx)?;
-        if quad_area < 0.9 * hull_area {
+        if approx_area < 0.9 * hull_area {
             rect.points(&mut quad)?;
         }
     } else {
@@ -553,8 +551,9 @@ fn read_patch(
         return Ok(None);
     }
     // The text is clear of the plate's edges; ink touching them is the
-    // surface, where the outline's corners miss the plate's (a corner of
-    // dark surface in the patch made a two-letter plate three blobs).
+    // surface, where the outline's corners miss the plate's (corners of
+    // dark surface in the patch gave a two-letter plate more blobs than
+    // it may show).
     if !cut {
         clear_edge_blobs(&mut dark_valid)?;
     }
@@ -582,9 +581,9 @@ fn clear_edge_blobs(dark: &mut Mat) -> Result<()> {
         return Ok(());
     }
     for y in 0..h {
-        let labels = parts.labels.at_row::<i32>(y)?.to_vec();
+        let labels = parts.labels.at_row::<i32>(y)?;
         let row = dark.at_row_mut::<u8>(y)?;
-        for (v, l) in row.iter_mut().zip(labels) {
+        for (v, &l) in row.iter_mut().zip(labels) {
             if l > 0 && edge[l as usize] {
                 *v = 0;
             }
@@ -770,15 +769,12 @@ mod tests {
         }
     }
 
-    /// The outline of a filled polygon drawn in a `w` x `h` frame, with
-    /// its area and box, as the level cuts give it.
-    fn outline(w: i32, h: i32, corners: &[(i32, i32)]) -> (Vector<Point>, f64, Rect) {
-        let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
-        let poly = Vector::<Point>::from_iter(corners.iter().map(|&(x, y)| Point::new(x, y)));
-        imgproc::fill_convex_poly_def(&mut m, &poly, Scalar::all(255.0)).unwrap();
+    /// The outer outline of the blob in `mask`, with its area and box, as
+    /// the level cuts give it.
+    fn outline_of(mask: &Mat) -> (Vector<Point>, f64, Rect) {
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours_def(
-            &m,
+            mask,
             &mut contours,
             imgproc::RETR_EXTERNAL,
             imgproc::CHAIN_APPROX_SIMPLE,
@@ -793,58 +789,51 @@ mod tests {
     #[test]
     fn a_sheared_plate_and_a_cut_one_are_plate_shaped_a_blob_is_not() {
         let (w, h) = (400, 300);
-        let shaped = |corners: &[(i32, i32)]| {
-            let (c, area, r) = outline(w, h, corners);
+        let shaped = |mask: &Mat| {
+            let (c, area, r) = outline_of(mask);
             plate_quad(&c, area, r, (w, h)).unwrap().is_some()
+        };
+        let polygon = |corners: &[(i32, i32)]| {
+            let mut m =
+                Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+            let poly = Vector::<Point>::from_iter(corners.iter().map(|&(x, y)| Point::new(x, y)));
+            imgproc::fill_convex_poly_def(&mut m, &poly, Scalar::all(255.0)).unwrap();
+            m
         };
         // A parallelogram sheared by 45 deg fills about 0.7 of its turned
         // rectangle; a level rectangle is plainly a plate.
-        assert!(shaped(&[(100, 100), (220, 100), (300, 160), (180, 160)]));
-        assert!(shaped(&[(100, 100), (260, 100), (260, 150), (100, 150)]));
+        assert!(shaped(&polygon(&[
+            (100, 100),
+            (220, 100),
+            (300, 160),
+            (180, 160)
+        ])));
+        assert!(shaped(&polygon(&[
+            (100, 100),
+            (260, 100),
+            (260, 150),
+            (100, 150)
+        ])));
+        assert!(shaped(&polygon(&[
+            (100, 100),
+            (260, 100),
+            (260, 140),
+            (100, 140)
+        ])));
         // A plate turned 35 deg and cut by the frame's bottom: a pentagon.
-        assert!(shaped(&[
+        assert!(shaped(&polygon(&[
             (150, 230),
             (260, 160),
             (300, 220),
             (290, 299),
             (190, 299)
-        ]));
-        // A cross-shaped blob of the same size is not.
-        let (c, area, r) = outline(w, h, &[(100, 100), (260, 100), (260, 140), (100, 140)]);
-        let mut m = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
-        imgproc::rectangle(
-            &mut m,
-            Rect::new(100, 100, 200, 20),
-            Scalar::all(255.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
-        imgproc::rectangle(
-            &mut m,
-            Rect::new(190, 40, 20, 140),
-            Scalar::all(255.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
-        let mut contours: Vector<Vector<Point>> = Vector::new();
-        imgproc::find_contours_def(
-            &m,
-            &mut contours,
-            imgproc::RETR_EXTERNAL,
-            imgproc::CHAIN_APPROX_SIMPLE,
-        )
-        .unwrap();
-        let cross = contours.get(0).unwrap();
-        let cross_area = imgproc::contour_area_def(&cross).unwrap();
-        let cross_r = imgproc::bounding_rect(&cross).unwrap();
-        assert!(plate_quad(&c, area, r, (w, h)).unwrap().is_some());
-        assert!(plate_quad(&cross, cross_area, cross_r, (w, h))
-            .unwrap()
-            .is_none());
+        ])));
+        // A cross-shaped blob of about the same size is not.
+        assert!(!shaped(&ink(
+            w,
+            h,
+            &[(100, 100, 200, 20), (190, 40, 20, 140)]
+        )));
     }
 
     #[test]
@@ -852,25 +841,12 @@ mod tests {
         // Two letters in the middle, and dark surface along two ends where
         // the outline's corners missed the plate's: blobs that are no
         // letters, too many for a two-letter plate.
-        let mut m = ink(120, 30, &[(40, 6, 12, 18), (68, 6, 12, 18)]);
-        imgproc::rectangle(
-            &mut m,
-            Rect::new(108, 0, 12, 30),
-            Scalar::all(255.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
-        imgproc::rectangle(
-            &mut m,
-            Rect::new(0, 0, 6, 30),
-            Scalar::all(255.0),
-            -1,
-            imgproc::LINE_8,
-            0,
-        )
-        .unwrap();
+        let letters = [(40, 6, 12, 18), (68, 6, 12, 18)];
+        let mut m = ink(
+            120,
+            30,
+            &[letters[0], letters[1], (108, 0, 12, 30), (0, 0, 6, 30)],
+        );
         assert!(!text_row(&m, MIN_STROKES, true, true).unwrap());
         clear_edge_blobs(&mut m).unwrap();
         assert_eq!(core::count_non_zero(&m).unwrap(), 2 * 12 * 18);
